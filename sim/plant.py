@@ -77,6 +77,9 @@ LOW_SPEED_GUARD = 3.0
 # resists rotation and never spins a stopped wheel backward.
 BRAKE_FADE = 0.5
 
+# Speed (m/s) over which tire forces fade in from a standstill.
+STANDSTILL_FADE = 0.2
+
 OUTPUT_NAMES = ("fz", "kappa", "alpha", "fx", "fy", "ax", "ay", "yaw_acc")
 
 
@@ -124,7 +127,16 @@ def dynamics(state, inputs, vehicle: VehicleParams, mu):
         slip_ratio = (rw * omega - v_xw) / denominator
         # Slip angle, eqs. (5)-(6): angle between the wheel plane and its velocity.
         slip_angle = -np.arctan(v_yw / np.maximum(np.abs(v_xw), LOW_SPEED_GUARD))
-        f_xw, f_yw = combined_forces(slip_ratio, slip_angle, load, v.tire, mu)
+        # The .tir describes a left-side tire; right-side wheels (FR, RR) run it mirrored, so
+        # its conicity and ply-steer offsets cancel across the axle as on a real car.
+        side = 1.0 if y_w[i] > 0 else -1.0
+        f_xw, f_yw_side = combined_forces(slip_ratio, side * slip_angle, load, v.tire, mu)
+        # At standstill the Magic Formula's offsets (S_Hx, S_Vy...) would push a parked car:
+        # forces fade in over the first STANDSTILL_FADE m/s of wheel or ground speed.
+        moving = np.maximum(np.abs(rw * omega), np.sqrt(v_xw**2 + v_yw**2))
+        fade = np.tanh(moving / STANDSTILL_FADE)
+        f_xw = fade * f_xw
+        f_yw = fade * side * f_yw_side
         fz.append(load)
         kappa.append(slip_ratio)
         alpha.append(slip_angle)

@@ -207,6 +207,6 @@ def format_tir(params: TireParams, comment: str = "") -> str:
 
 
 def default_tire() -> TireParams:
-    """The book's 205/60R15 91V passenger-car tire (Pacejka 2006, Table A3.1), shipped in sim/data."""
+    """The 205/60R15 91V tire of Pacejka 2006 Table A3.1, shipped in sim/data."""
     resource = resources.files("sim") / "data" / "pacejka2006_205_60R15.tir"
     return parse_tir(resource.read_text(encoding="utf-8"), source=str(resource))

@@ -41,7 +41,9 @@ def test_cornering_stiffness_is_ky_of_4e25(fz):
     # Slope at the zero of alpha_y = tan(alpha_iso) + S_Hy, i.e. paper alpha = S_Hy.
     alpha_zero = np.arctan(TIRE.phy1 + TIRE.phy2 * dfz)
     h = 1e-6
-    slope = (pure_lateral(alpha_zero + h, fz, TIRE) - pure_lateral(alpha_zero - h, fz, TIRE)) / (2 * h)
+    slope = (pure_lateral(alpha_zero + h, fz, TIRE) - pure_lateral(alpha_zero - h, fz, TIRE)) / (
+        2 * h
+    )
     ky_book = abs(TIRE.pky1) * FZ0 * np.sin(2 * np.arctan(fz / (TIRE.pky2 * FZ0)))
     assert slope == pytest.approx(ky_book, rel=1e-3)
     assert cornering_stiffness(fz, TIRE) == pytest.approx(ky_book, rel=1e-9)
@@ -136,7 +138,7 @@ def test_comments_and_quoted_strings():
     ],
 )
 def test_malformed_file_names_file_line_and_key(text, fragment):
-    with pytest.raises(TirFileError, match="bad.tir") as info:
+    with pytest.raises(TirFileError, match=r"bad\.tir") as info:
         parse_tir(text, source="bad.tir")
     assert fragment in str(info.value)
 

@@ -1,0 +1,1 @@
+"""Scenarios, the paper's experiments, benchmarks and the ``nearlimit`` command line."""
