@@ -1,0 +1,192 @@
+"""The acceleration envelope of the constrained double integrator (paper section III).
+
+Feasible accelerations (u_x, u_y) in the vehicle frame satisfy, paper eqs. (8)-(10):
+
+- the friction ellipse ``(u_x / alpha)^2 + (u_y / beta)^2 <= 1``;
+- the polygon ``A [u_x, u_y] <= b``;
+- the speed-dependent bounds ``a_min(v0) <= u_x <= a_max(v0)``, polynomials in the initial
+  longitudinal speed v0 (coefficients lowest order first);
+
+and the yaw acceleration is tied to the lateral one, ``u_psi = gamma u_y``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+MARGIN_NAMES = ("ellipse", "polygon_1", "polygon_2", "a_min", "a_max")
+
+
+class EnvelopeError(ValueError):
+    """An envelope file or value that cannot be used."""
+
+
+@dataclass(frozen=True)
+class AccelerationEnvelope:
+    """Constraint set of the double integrator's controls, identified at friction ``mu_ref``."""
+
+    alpha: float  # m/s^2, longitudinal semi-axis of the friction ellipse
+    beta: float  # m/s^2, lateral semi-axis
+    polygon_a: tuple[tuple[float, float], ...]  # A, (2, 2) rows [a_x coefficient, a_y coefficient]
+    polygon_b: tuple[float, ...]  # b, (2,) m/s^2
+    a_min_coeffs: tuple[float, ...]  # a_min(v0) polynomial, m/s^2, lowest order first
+    a_max_coeffs: tuple[float, ...]  # a_max(v0) polynomial, m/s^2, lowest order first
+    gamma: float  # rad/m, u_psi = gamma u_y
+    mu_ref: float = 1.0  # road friction the numbers hold for
+    metadata: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), compare=False)
+
+    def __post_init__(self):
+        if not (self.alpha > 0 and self.beta > 0 and self.mu_ref > 0):
+            raise EnvelopeError(
+                f"alpha, beta and mu_ref must be > 0, got {self.alpha}, {self.beta}, {self.mu_ref}"
+            )
+        if np.shape(self.polygon_a) != (len(self.polygon_b), 2):
+            raise EnvelopeError(
+                f"polygon A must be (m, 2) with b (m,), got {np.shape(self.polygon_a)} and {len(self.polygon_b)}"
+            )
+
+    @property
+    def A(self) -> np.ndarray:
+        """Polygon matrix, (m, 2)."""
+        return np.asarray(self.polygon_a, dtype=float)
+
+    @property
+    def b(self) -> np.ndarray:
+        """Polygon right-hand side, (m,), m/s^2."""
+        return np.asarray(self.polygon_b, dtype=float)
+
+    def a_min(self, v0):
+        """Lower bound of u_x at initial speed v0 (m/s), m/s^2 (paper Fig. 4)."""
+        return np.polynomial.polynomial.polyval(v0, self.a_min_coeffs)
+
+    def a_max(self, v0):
+        """Upper bound of u_x at initial speed v0 (m/s), m/s^2 (paper Fig. 4)."""
+        return np.polynomial.polynomial.polyval(v0, self.a_max_coeffs)
+
+    def scaled(self, mu: float) -> AccelerationEnvelope:
+        """The envelope at road friction ``mu``: force-limited terms scale by mu / mu_ref.
+
+        alpha, beta, b, a_min and a_max scale; the polygon's slopes A and gamma do not.
+        """
+        if not mu > 0:
+            raise EnvelopeError(f"road friction mu must be > 0, got {mu}")
+        k = mu / self.mu_ref
+        return replace(
+            self,
+            alpha=self.alpha * k,
+            beta=self.beta * k,
+            polygon_b=tuple(float(v) * k for v in self.polygon_b),
+            a_min_coeffs=tuple(float(c) * k for c in self.a_min_coeffs),
+            a_max_coeffs=tuple(float(c) * k for c in self.a_max_coeffs),
+            mu_ref=float(mu),
+        )
+
+    def margins(self, controls, v0: float) -> np.ndarray:
+        """Margin of each constraint for controls (..., 2) [u_x, u_y] in m/s^2 at speed v0.
+
+        Returns (..., 5) in the order of ``MARGIN_NAMES``: ellipse ``1 - (u_x/alpha)^2 -
+        (u_y/beta)^2`` (dimensionless), polygon rows ``b - A u`` and ``u_x - a_min``,
+        ``a_max - u_x`` (m/s^2). Negative means violated.
+        """
+        u = np.asarray(controls, dtype=float)
+        ux, uy = u[..., 0], u[..., 1]
+        ellipse = 1.0 - (ux / self.alpha) ** 2 - (uy / self.beta) ** 2
+        polygon = self.b - u @ self.A.T
+        return np.concatenate(
+            [
+                ellipse[..., None],
+                polygon,
+                (ux - self.a_min(v0))[..., None],
+                (self.a_max(v0) - ux)[..., None],
+            ],
+            axis=-1,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The envelope file's content (DESIGN.md, "Envelope file")."""
+        return {
+            "alpha": self.alpha,
+            "beta": self.beta,
+            "A": [list(row) for row in self.polygon_a],
+            "b": list(self.polygon_b),
+            "a_min_coeffs": list(self.a_min_coeffs),
+            "a_max_coeffs": list(self.a_max_coeffs),
+            "gamma": self.gamma,
+            "mu_ref": self.mu_ref,
+            "metadata": dict(self.metadata),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "<dict>") -> AccelerationEnvelope:
+        """Read the envelope file's content; raises :class:`EnvelopeError` naming the field."""
+        required = ("alpha", "beta", "A", "b", "a_min_coeffs", "a_max_coeffs", "gamma", "mu_ref")
+        missing = [k for k in required if k not in data]
+        if missing:
+            raise EnvelopeError(f"{source}: missing fields {missing}")
+        try:
+            return cls(
+                alpha=float(data["alpha"]),
+                beta=float(data["beta"]),
+                polygon_a=tuple((float(r[0]), float(r[1])) for r in data["A"]),
+                polygon_b=tuple(float(v) for v in data["b"]),
+                a_min_coeffs=tuple(float(c) for c in data["a_min_coeffs"]),
+                a_max_coeffs=tuple(float(c) for c in data["a_max_coeffs"]),
+                gamma=float(data["gamma"]),
+                mu_ref=float(data["mu_ref"]),
+                metadata=MappingProxyType(dict(data.get("metadata", {}))),
+            )
+        except (TypeError, ValueError, IndexError) as err:
+            raise EnvelopeError(f"{source}: {err}") from None
+
+    def save(self, path: str | Path) -> None:
+        """Write the envelope file (JSON)."""
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> AccelerationEnvelope:
+        """Read an envelope file (JSON)."""
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise EnvelopeError(f"{path}: cannot read envelope file: {err}") from None
+        return cls.from_dict(data, source=str(path))
+
+
+def paper_envelope() -> AccelerationEnvelope:
+    """The paper's numbers for its car (section III; DESIGN.md "The paper's numbers")."""
+    return AccelerationEnvelope(
+        alpha=9.4,
+        beta=9.0,
+        polygon_a=((2.6, 1.0), (2.6, -1.0)),
+        polygon_b=(15.3, 15.3),
+        a_min_coeffs=(-9.3, -0.013, 0.00072),
+        a_max_coeffs=(4.3, -0.009),
+        gamma=0.56,
+        mu_ref=1.0,
+        metadata=MappingProxyType({"source": "Altche et al. 2017, section III"}),
+    )
+
+
+IDENTIFIED_ENVELOPE_FILE = "envelope_bmw320i_mu1.json"
+
+
+def identified_envelope() -> AccelerationEnvelope:
+    """The envelope identified from our plant (BMW 320i, mu = 1), shipped in nearlimit/data."""
+    resource = resources.files("nearlimit") / "data" / IDENTIFIED_ENVELOPE_FILE
+    return AccelerationEnvelope.from_dict(json.loads(resource.read_text()), source=str(resource))
+
+
+def envelope_preset(name: str) -> AccelerationEnvelope:
+    """An envelope by name: ``paper`` or ``identified``."""
+    presets = {"paper": paper_envelope, "identified": identified_envelope}
+    if name not in presets:
+        raise EnvelopeError(f"unknown envelope preset {name!r}; choose one of {sorted(presets)}")
+    return presets[name]()

@@ -1,0 +1,179 @@
+"""Horizon preparation: the paper's Algorithm 1 (alg:control), lines 1-8.
+
+From the vehicle state and the reference path: the closest point and its arc length s0,
+the horizon, least-squares fits p_X, p_Y in sigma = s - s0, the maximum curvature, the
+speed bound v_max and the relevant obstacles, packed into a
+:class:`~nearlimit.planning.PlanRequest`.
+
+Three choices differ from the paper's letter (the first two after DESIGN.md "Pitfalls"),
+each with the paper's behaviour kept as an option of :class:`HorizonConfig`:
+
+- ``window="extended"`` fits on [s0 - 2 m, s0 + (v0 + a_max T / 2) T + 5 m] (the paper's
+  [s0, s0 + v0 T] is too short when the plan accelerates); ``window="paper"`` keeps it.
+- ``kappa_source="path"`` takes kappa_max from the reference path itself over [s0, s0 +
+  v0 T] (the fits inflate curvature 2-3x where a straight meets a hairpin);
+  ``kappa_source="fit"`` evaluates the fitted polynomials as the paper does.
+- ``reference="spline"`` fits a cubic least-squares spline of ``spline_pieces`` equal
+  pieces; ``reference="poly"`` fits the paper's single polynomial of ``fit_order`` (5). The
+  single quintic misses the paper's path by 0.2 m at 10 m/s and by metres at 30 m/s
+  (README "Reference fits"); the spline stays within 2 cm up to 30 m/s.
+
+Beyond its end the path is continued by a straight line, so a horizon that reaches past the
+end stays defined (the closed loop stops at the end).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from nearlimit.envelope import AccelerationEnvelope
+from nearlimit.obstacles import PlacedObstacle
+from nearlimit.path import ReferencePath
+from nearlimit.planning import DI, PlanRequest
+from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline
+
+GRAVITY = 9.81  # m/s^2
+_KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(mu g / 1e-6))
+
+
+@dataclass(frozen=True)
+class HorizonConfig:
+    """Settings of Algorithm 1 (defaults: the paper's T and h, DESIGN.md's pitfall fixes)."""
+
+    horizon: float = 3.0  # s, T
+    step: float = 0.2  # s, h
+    reference: Literal["spline", "poly"] = "spline"
+    fit_order: int = 5  # polynomial order of p_X, p_Y with reference="poly"
+    spline_pieces: int = 48  # pieces with reference="spline": 2.6 m apart at 30 m/s
+    window: Literal["extended", "paper"] = "extended"
+    kappa_source: Literal["path", "fit"] = "path"
+    min_length: float = 10.0  # m, shortest horizon length (at low speed)
+    behind: float = 2.0  # m, extended window: path kept behind s0
+    ahead_extra: float = 5.0  # m, extended window: path kept past the predicted end
+    fit_spacing: float = 0.25  # m, spacing of the path samples the fit uses
+    obstacle_behind: float = 10.0  # m, obstacles this far behind s0 are still relevant
+    obstacle_ahead_extra: float = 10.0  # m, and this far past the window's end
+    speed_limit_samples: int = 61  # samples of sqrt(mu g / |kappa|) over the window
+
+    def __post_init__(self):
+        if not (self.horizon > 0 and self.step > 0):
+            raise ValueError(f"horizon and step must be > 0, got {self.horizon}, {self.step}")
+        if abs(self.horizon / self.step - round(self.horizon / self.step)) > 1e-9:
+            raise ValueError(
+                f"horizon {self.horizon} s is not a whole number of {self.step} s steps"
+            )
+        if self.window not in ("extended", "paper") or self.kappa_source not in ("path", "fit"):
+            raise ValueError(
+                f"unknown window {self.window!r} or kappa_source {self.kappa_source!r}"
+            )
+
+
+def extended_position(path: ReferencePath, s) -> np.ndarray:
+    """Path position at s, continued straight beyond both ends, (..., 2) m."""
+    s = np.asarray(s, dtype=float)
+    inside = path.position(s)
+    before = np.minimum(s, 0.0)
+    after = np.maximum(s - path.length, 0.0)
+    h0, h1 = path.heading[0], path.heading[-1]
+    return (
+        inside
+        + before[..., None] * np.array([np.cos(h0), np.sin(h0)])
+        + after[..., None] * np.array([np.cos(h1), np.sin(h1)])
+    )
+
+
+def reference_curvature(
+    ref_x: PiecewisePolynomial, ref_y: PiecewisePolynomial, sigma
+) -> np.ndarray:
+    """Signed curvature (x'y'' - y'x'') / (x'^2 + y'^2)^(3/2) of (p_X, p_Y) at sigma, 1/m."""
+    dx, dy = ref_x(sigma, 1), ref_y(sigma, 1)
+    ddx, ddy = ref_x(sigma, 2), ref_y(sigma, 2)
+    return (dx * ddy - dy * ddx) / np.maximum(dx**2 + dy**2, 1e-12) ** 1.5
+
+
+def speed_bound(v0: float, a_max: float, horizon: float, mu: float, kappa_max: float) -> float:
+    """v_max of Algorithm 1, line 8: min(v0 + a_max(v0) T, sqrt(mu g / kappa)), m/s."""
+    return float(min(v0 + a_max * horizon, np.sqrt(mu * GRAVITY / max(kappa_max, _KAPPA_FLOOR))))
+
+
+def prepare_request(
+    state,
+    path: ReferencePath,
+    envelope: AccelerationEnvelope,
+    mu: float,
+    obstacles: tuple[PlacedObstacle, ...] = (),
+    time: float = 0.0,
+    s_hint: float | None = None,
+    config: HorizonConfig = HorizonConfig(),
+) -> PlanRequest:
+    """Algorithm 1, lines 1-8, for a double-integrator state (6,) [X, Y, psi, v_x, v_y, v_psi].
+
+    ``envelope`` is the envelope at its own mu_ref; it is scaled to ``mu`` here. ``s_hint``
+    (m) keeps the closest-point search on the right branch of a path that comes back near
+    itself (pass the previous s0). Raises ValueError naming the problem for a non-finite
+    state or a non-positive mu.
+    """
+    x = np.asarray(state, dtype=float)
+    if x.shape != (6,):
+        raise ValueError(f"state must be (6,) [X, Y, psi, v_x, v_y, v_psi], got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        names = [DI(i).name for i in range(6) if not np.isfinite(x[i])]
+        raise ValueError(f"state is not finite at {names}")
+    if not mu > 0:
+        raise ValueError(f"road friction mu must be > 0, got {mu}")
+    env = envelope.scaled(mu)
+    s0, _ = path.project(x[:2], s_hint=s_hint)
+    s0 = float(s0)
+    v0 = max(float(x[DI.VX]), 0.0)
+    a_max = float(env.a_max(v0))
+    horizon_length = max(v0 * config.horizon, config.min_length)
+    if config.window == "paper":
+        window = (0.0, horizon_length)
+    else:
+        reach = max((v0 + max(a_max, 0.0) * config.horizon / 2) * config.horizon, config.min_length)
+        window = (-min(config.behind, s0), reach + config.ahead_extra)
+    n_fit = (
+        max(int(np.ceil((window[1] - window[0]) / config.fit_spacing)), 4 * config.fit_order) + 1
+    )
+    sigma_fit = np.linspace(window[0], window[1], n_fit)
+    xy_fit = extended_position(path, s0 + sigma_fit)
+    if config.reference == "poly":
+        ref_x = fit_polynomial(sigma_fit, xy_fit[:, 0], config.fit_order)
+        ref_y = fit_polynomial(sigma_fit, xy_fit[:, 1], config.fit_order)
+    else:
+        ref_x = fit_spline(sigma_fit, xy_fit[:, 0], config.spline_pieces)
+        ref_y = fit_spline(sigma_fit, xy_fit[:, 1], config.spline_pieces)
+
+    if config.kappa_source == "path":
+        kappa_max = path.max_abs_curvature(s0, min(s0 + horizon_length, path.length))
+    else:
+        sigma_k = np.linspace(0.0, horizon_length, 200)
+        kappa_max = float(np.max(np.abs(reference_curvature(ref_x, ref_y, sigma_k))))
+    v_max = speed_bound(v0, a_max, config.horizon, mu, kappa_max)
+
+    sigma_lim = np.linspace(0.0, window[1], config.speed_limit_samples)
+    kappa_lim = np.abs(path.curvature_at(s0 + sigma_lim)) * (s0 + sigma_lim <= path.length)
+    speed_limit = np.sqrt(mu * GRAVITY / np.maximum(kappa_lim, _KAPPA_FLOOR))
+
+    lo, hi = s0 - config.obstacle_behind, s0 + window[1] + config.obstacle_ahead_extra
+    relevant = sorted((o for o in obstacles if lo <= o.s <= hi), key=lambda o: abs(o.s - s0))
+    return PlanRequest(
+        time=float(time),
+        state=x,
+        s0=s0,
+        horizon=config.horizon,
+        step=config.step,
+        ref_x=ref_x,
+        ref_y=ref_y,
+        fit_window=(float(window[0]), float(window[1])),
+        kappa_max=float(kappa_max),
+        v_max=v_max,
+        mu=float(mu),
+        envelope=env,
+        obstacles=tuple(o.parabola for o in relevant),
+        speed_limit_sigma=sigma_lim,
+        speed_limit=speed_limit,
+    )

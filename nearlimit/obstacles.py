@@ -1,0 +1,161 @@
+"""Circle obstacles and the bounding parabolas of the paper's Fig. 5 (fig:parabola).
+
+A parabola ``p_o(X, Y) <= 0`` describes where the car's centre of mass may be. In the frame
+of the obstacle (origin at its centre, xi along the path tangent there, eta along the
+left normal), with ``side`` = +1 when the car passes on the left and -1 on the right:
+
+    p_o = eta_v - side * eta - a * xi^2
+
+The region p_o > 0 holds the obstacle and opens away from the passing side. The vertex
+``eta_v`` and the width ``a`` are chosen so that the parabola contains the obstacle circle
+grown by the car's footprint (the Minkowski sum with the car's rectangle turned by up to
+``heading_tolerance`` from the path tangent) plus a safety distance: as long as the CoM is
+outside the parabola and the car's heading is within that tolerance of the path's, the car's
+body does not touch the circle. The grown shape fits in a rectangle of half-sizes
+(L_x, H_y); the parabola passes ``vertex_clearance`` above its top edge at xi = 0 and
+through its top corners (+-L_x, H_y), so ``eta_v = H_y + vertex_clearance`` and
+``a = vertex_clearance / L_x^2``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nearlimit.path import ReferencePath
+
+
+@dataclass(frozen=True)
+class CircleObstacle:
+    """A circular obstacle, optionally moving at constant velocity."""
+
+    x: float  # m, centre at t = 0, ground frame
+    y: float  # m
+    radius: float  # m
+    vx: float = 0.0  # m/s, ground-frame velocity
+    vy: float = 0.0  # m/s
+
+    def centre_at(self, t: float) -> np.ndarray:
+        """Centre at time t (s), (2,) m."""
+        return np.array([self.x + self.vx * t, self.y + self.vy * t])
+
+
+@dataclass(frozen=True)
+class ParabolaMargins:
+    """How much room a parabola leaves around its obstacle."""
+
+    half_length: float = 2.254  # m, CoM to the farther bumper (BMW 320i: 4.508 / 2)
+    half_width: float = 0.805  # m, half the car's width (BMW 320i: 1.61 / 2)
+    safety: float = 0.3  # m, extra distance kept from the circle
+    heading_tolerance: float = 0.15  # rad, car heading error to the path the guarantee covers
+    vertex_clearance: float = 0.5  # m, parabola vertex above the grown shape's top edge
+
+
+@dataclass(frozen=True)
+class Parabola:
+    """p(X, Y) = c0 + c1 X + c2 Y + c3 X^2 + c4 X Y + c5 Y^2; p <= 0 is free space."""
+
+    coefficients: tuple[float, float, float, float, float, float]
+    centre: tuple[float, float]  # m, obstacle centre (the frame's origin)
+    axis_heading: float  # rad, direction of xi (path tangent at the obstacle)
+    side: int  # +1: pass on the left of the path, -1: on the right
+    vertex_offset: float  # m, eta_v
+    width_coefficient: float  # 1/m, a
+
+    def __call__(self, x, y):
+        """p(X, Y); works on floats, numpy arrays and CasADi symbols (plain arithmetic)."""
+        c0, c1, c2, c3, c4, c5 = self.coefficients
+        return c0 + c1 * x + c2 * y + c3 * x * x + c4 * x * y + c5 * y * y
+
+    def local(self, xy) -> tuple[np.ndarray, np.ndarray]:
+        """(xi, eta) of points (..., 2) in the obstacle frame, m."""
+        d = np.asarray(xy, dtype=float) - np.asarray(self.centre)
+        t = np.array([np.cos(self.axis_heading), np.sin(self.axis_heading)])
+        n = np.array([-t[1], t[0]])
+        return d @ t, d @ n
+
+    def boundary(self, xi) -> np.ndarray:
+        """Ground-frame points of the curve p = 0 at the given xi values, (n, 2)."""
+        xi = np.asarray(xi, dtype=float)
+        eta = self.side * (self.vertex_offset - self.width_coefficient * xi**2)
+        t = np.array([np.cos(self.axis_heading), np.sin(self.axis_heading)])
+        n = np.array([-t[1], t[0]])
+        return np.asarray(self.centre) + xi[:, None] * t + eta[:, None] * n
+
+
+def grown_half_sizes(radius: float, margins: ParabolaMargins) -> tuple[float, float]:
+    """Half-sizes (L_x along the path, H_y across) of the box holding circle + footprint + safety."""
+    c, s = np.cos(margins.heading_tolerance), np.sin(margins.heading_tolerance)
+    along = margins.half_length * c + margins.half_width * s
+    across = margins.half_width * c + margins.half_length * s
+    grow = radius + margins.safety
+    return along + grow, across + grow
+
+
+def bounding_parabola(
+    centre,
+    radius: float,
+    axis_heading: float,
+    side: int,
+    margins: ParabolaMargins = ParabolaMargins(),
+) -> Parabola:
+    """The parabola around a circle (see module docstring). side: +1 pass left, -1 pass right."""
+    if side not in (1, -1):
+        raise ValueError(f"side must be +1 (left) or -1 (right), got {side}")
+    if not radius > 0:
+        raise ValueError(f"obstacle radius must be > 0, got {radius}")
+    half_x, half_y = grown_half_sizes(radius, margins)
+    eta_v = half_y + margins.vertex_clearance
+    a = margins.vertex_clearance / half_x**2
+    ox, oy = float(centre[0]), float(centre[1])
+    tx, ty = np.cos(axis_heading), np.sin(axis_heading)
+    nx, ny = -ty, tx
+    # p = eta_v - side (nx dX + ny dY) - a (tx dX + ty dY)^2 with dX = X - ox, dY = Y - oy.
+    lin_x = -side * nx
+    lin_y = -side * ny
+    q_xx, q_xy, q_yy = -a * tx * tx, -2 * a * tx * ty, -a * ty * ty
+    c0 = eta_v - lin_x * ox - lin_y * oy + q_xx * ox * ox + q_xy * ox * oy + q_yy * oy * oy
+    c1 = lin_x - 2 * q_xx * ox - q_xy * oy
+    c2 = lin_y - 2 * q_yy * oy - q_xy * ox
+    coefficients = tuple(float(v) for v in (c0, c1, c2, q_xx, q_xy, q_yy))
+    return Parabola(coefficients, (ox, oy), float(axis_heading), side, float(eta_v), float(a))
+
+
+def passing_side(lateral_offset: float, curvature: float) -> int:
+    """Side on which the car passes an obstacle, +1 left / -1 right.
+
+    Rule: pass where the obstacle leaves more room to the path, i.e. opposite the side its
+    centre sits on (an obstacle 0.5 m left of the path is passed on the right). An obstacle
+    centred on the path is passed on the inside of the curve there (the shorter way), and on
+    the left on a straight.
+    """
+    if abs(lateral_offset) > 1e-6:
+        return -1 if lateral_offset > 0 else 1
+    return -1 if curvature < -1e-9 else 1
+
+
+@dataclass(frozen=True)
+class PlacedObstacle:
+    """An obstacle located on a reference path, with its parabola."""
+
+    obstacle: CircleObstacle
+    s: float  # m, arc length of the closest path point
+    lateral_offset: float  # m, signed distance of the centre from the path (left positive)
+    parabola: Parabola
+
+
+def place_obstacle(
+    obstacle: CircleObstacle,
+    path: ReferencePath,
+    margins: ParabolaMargins = ParabolaMargins(),
+    s_hint=None,
+) -> PlacedObstacle:
+    """Locate an obstacle on the path and build its bounding parabola (axis = path tangent)."""
+    s, offset = path.project(np.array([obstacle.x, obstacle.y]), s_hint=s_hint)
+    s, offset = float(s), float(offset)
+    side = passing_side(offset, float(path.curvature_at(s)))
+    parabola = bounding_parabola(
+        (obstacle.x, obstacle.y), obstacle.radius, float(path.heading_at(s)), side, margins
+    )
+    return PlacedObstacle(obstacle, s, offset, parabola)

@@ -1,0 +1,145 @@
+"""The contracts every planner shares: :class:`PlanRequest`, :class:`Plan`, :class:`Planner`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import IntEnum
+from types import MappingProxyType
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from nearlimit.envelope import AccelerationEnvelope
+from nearlimit.obstacles import Parabola
+from nearlimit.reference import PiecewisePolynomial
+
+
+class DI(IntEnum):
+    """State of the double integrator (paper eq. (7)) plus the path coordinate s."""
+
+    X = 0  # m, ground frame
+    Y = 1  # m
+    PSI = 2  # rad, heading
+    VX = 3  # m/s, vehicle-frame longitudinal speed
+    VY = 4  # m/s, vehicle-frame lateral speed
+    VPSI = 5  # rad/s, yaw rate
+    S = 6  # m, arc length along the reference path, relative to the request's s0
+
+
+def _frozen(array) -> np.ndarray:
+    out = np.array(array, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """Everything a planner needs for one solve (paper Algorithm 1), and nothing else.
+
+    The reference p_X, p_Y is a piecewise polynomial in the relative arc length
+    sigma = s - s0 (one fifth-order piece as the paper, or a cubic spline); the planner's own
+    s starts at 0.
+    """
+
+    time: float  # s, simulation time of the initial state
+    state: np.ndarray  # (6,) [X, Y, psi, v_x, v_y, v_psi], SI units, as DI without S
+    s0: float  # m, arc length of the path point closest to (X, Y)
+    horizon: float  # s, T
+    step: float  # s, h
+    ref_x: PiecewisePolynomial  # p_X(sigma), m
+    ref_y: PiecewisePolynomial  # p_Y(sigma), m
+    fit_window: tuple[float, float]  # m, [sigma_start, sigma_end] the polynomials were fitted on
+    kappa_max: float  # 1/m, max |curvature| over the horizon (source per HorizonConfig)
+    v_max: float  # m/s, min(v0 + a_max(v0) T, sqrt(mu g / kappa_max)), Algorithm 1
+    mu: float  # road friction
+    envelope: AccelerationEnvelope  # already scaled to mu
+    obstacles: tuple[Parabola, ...]  # relevant obstacles, nearest first
+    speed_limit_sigma: np.ndarray  # (m,) m, relative arc lengths of the speed-limit samples
+    speed_limit: np.ndarray  # (m,) m/s, sqrt(mu g / |kappa(s)|) of the path (beyond the paper)
+
+    def __post_init__(self):
+        for name in ("state", "speed_limit_sigma", "speed_limit"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+
+    @property
+    def steps(self) -> int:
+        """K = T / h, the number of control intervals."""
+        return round(self.horizon / self.step)
+
+    @property
+    def v0(self) -> float:
+        """Initial longitudinal speed, m/s."""
+        return float(self.state[DI.VX])
+
+    @property
+    def a_min(self) -> float:
+        """a_min(v0), m/s^2."""
+        return float(self.envelope.a_min(self.v0))
+
+    @property
+    def a_max(self) -> float:
+        """a_max(v0), m/s^2."""
+        return float(self.envelope.a_max(self.v0))
+
+    def reference(self, sigma):
+        """(p_X(sigma), p_Y(sigma)), m."""
+        return self.ref_x(sigma), self.ref_y(sigma)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned trajectory over the horizon, with how it was obtained.
+
+    Arrays: ``t`` (K+1,) absolute s; ``xy`` (K+1, 2) m; ``heading`` (K+1,) rad; ``speed``
+    (K+1,) m/s, longitudinal; ``accel`` (K,) m/s^2, longitudinal acceleration command;
+    ``sigma`` (K+1,) m along the path from the request's s0; ``states`` (K+1, n) and
+    ``controls`` (K, m) in the planner model's own layout (``model`` names it).
+    """
+
+    t: np.ndarray
+    xy: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    accel: np.ndarray
+    sigma: np.ndarray
+    states: np.ndarray
+    controls: np.ndarray
+    model: str  # "double-integrator", "kinematic-bicycle", "path"
+    success: bool
+    status: str  # the solver's own word
+    cost: float = float("nan")
+    cost_terms: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+    iterations: int = 0
+    solve_time_s: float = 0.0  # wall time of plan(), s
+    solver_time_s: float = 0.0  # time inside the numerical solver, s
+    max_violation: float = float("nan")  # max constraint violation of the returned plan
+    fallback: bool = False  # True when this is the previous plan shifted or a braking plan
+    message: str = ""
+
+    def __post_init__(self):
+        for name in ("t", "xy", "heading", "speed", "accel", "sigma", "states", "controls"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+
+    def sample(self, time: float) -> tuple[np.ndarray, float, float, float]:
+        """(xy (2,), heading, speed, accel) at ``time`` (s), linear in between, held at the ends."""
+        t = np.clip(time, self.t[0], self.t[-1])
+        xy = np.array([np.interp(t, self.t, self.xy[:, 0]), np.interp(t, self.t, self.xy[:, 1])])
+        k = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.accel) - 1))
+        return (
+            xy,
+            float(np.interp(t, self.t, self.heading)),
+            float(np.interp(t, self.t, self.speed)),
+            float(self.accel[k]),
+        )
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """What the closed loop needs of a planner. ``plan`` never raises inside a closed loop:
+    a failed solve comes back as a Plan with ``success=False`` and ``fallback=True``."""
+
+    name: str
+
+    def plan(self, request: PlanRequest) -> Plan: ...
+
+    def reset(self) -> None: ...
