@@ -53,13 +53,13 @@ class AccelerationEnvelope:
             )
 
     @property
-    def A(self) -> np.ndarray:
-        """Polygon matrix, (m, 2)."""
+    def polygon_matrix(self) -> np.ndarray:
+        """Polygon matrix A, (m, 2)."""
         return np.asarray(self.polygon_a, dtype=float)
 
     @property
-    def b(self) -> np.ndarray:
-        """Polygon right-hand side, (m,), m/s^2."""
+    def polygon_rhs(self) -> np.ndarray:
+        """Polygon right-hand side b, (m,), m/s^2."""
         return np.asarray(self.polygon_b, dtype=float)
 
     def a_min(self, v0):
@@ -98,7 +98,7 @@ class AccelerationEnvelope:
         u = np.asarray(controls, dtype=float)
         ux, uy = u[..., 0], u[..., 1]
         ellipse = 1.0 - (ux / self.alpha) ** 2 - (uy / self.beta) ** 2
-        polygon = self.b - u @ self.A.T
+        polygon = self.polygon_rhs - u @ self.polygon_matrix.T
         return np.concatenate(
             [
                 ellipse[..., None],

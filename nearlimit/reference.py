@@ -4,7 +4,8 @@ The paper fits one fifth-order polynomial per coordinate over the horizon (Algor
 On the paper's path that single polynomial misses the path by 0.2 m at 10 m/s and by metres
 at 30 m/s wherever a window holds a straight and a hairpin (measured, README "Reference
 fits"), so the request can instead carry a cubic least-squares spline with knots a few
-metres apart (a fixed number of pieces over the window). Both are a :class:`PiecewisePolynomial`: the paper's fit is the one-piece case.
+metres apart (a fixed number of pieces over the window). Both are a
+:class:`PiecewisePolynomial`: the paper's fit is the one-piece case.
 """
 
 from __future__ import annotations
