@@ -159,3 +159,23 @@ def place_obstacle(
         (obstacle.x, obstacle.y), obstacle.radius, float(path.heading_at(s)), side, margins
     )
     return PlacedObstacle(obstacle, s, offset, parabola)
+
+
+def footprint_clearance(
+    xy, heading, half_length: float, half_width: float, centre, radius: float
+) -> np.ndarray:
+    """Distance from a car's footprint rectangle to a circle, m (negative = overlap).
+
+    xy: (..., 2) CoM positions, heading: (...,) rad; the rectangle is centred on the CoM with
+    half-sizes ``half_length`` x ``half_width``; centre (2,), radius in m. Exact: the distance
+    from the circle's centre to the rectangle, minus the radius.
+    """
+    d = np.asarray(centre, dtype=float) - np.asarray(xy, dtype=float)
+    h = np.asarray(heading, dtype=float)
+    along = d[..., 0] * np.cos(h) + d[..., 1] * np.sin(h)
+    across = -d[..., 0] * np.sin(h) + d[..., 1] * np.cos(h)
+    out_x = np.maximum(np.abs(along) - half_length, 0.0)
+    out_y = np.maximum(np.abs(across) - half_width, 0.0)
+    outside = np.hypot(out_x, out_y)
+    inside = np.minimum(np.maximum(np.abs(along) - half_length, np.abs(across) - half_width), 0.0)
+    return outside + inside - radius

@@ -273,9 +273,22 @@ class ReferencePath:
             j = int(np.argmin(dist))
             k = lo_idx[i] + j
             s_out[i] = self.s[k] + t[j] * (self.s[k + 1] - self.s[k])
-            tangent = ab[j] / np.hypot(*ab[j])
-            offset = p - foot[j]
-            e_out[i] = tangent[0] * offset[1] - tangent[1] * offset[0]
+        # Newton steps on (p - position(s)) . tangent(s) = 0 against the interpolated heading
+        # and curvature: removes the polyline's discretization error (mm at 0.05 m spacing).
+        for _ in range(2):
+            h = self.heading_at(s_out)
+            tangent = np.column_stack([np.cos(h), np.sin(h)])
+            offset = pts - self.position(s_out)
+            along = np.einsum("ij,ij->i", offset, tangent)
+            e_out = tangent[:, 0] * offset[:, 1] - tangent[:, 1] * offset[:, 0]
+            s_out = np.clip(
+                s_out + along / np.maximum(1.0 - self.curvature_at(s_out) * e_out, 0.1),
+                0.0,
+                self.length,
+            )
+        h = self.heading_at(s_out)
+        offset = pts - self.position(s_out)
+        e_out = np.cos(h) * offset[:, 1] - np.sin(h) * offset[:, 0]
         if np.ndim(xy) == 1:
             return s_out[0], e_out[0]
         return s_out, e_out

@@ -1,0 +1,142 @@
+"""Algorithm 1: closest point, reference fits, curvature, v_max, relevant obstacles."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nearlimit.envelope import paper_envelope
+from nearlimit.horizon import GRAVITY, HorizonConfig, extended_position, prepare_request
+from nearlimit.obstacles import CircleObstacle, place_obstacle
+from nearlimit.path import Arc, ReferencePath, Straight, paper_path
+
+PATH = paper_path()
+ENVELOPE = paper_envelope()
+PAPER_CONFIG = HorizonConfig(reference="poly", window="paper", kappa_source="fit")
+
+
+def _state_on_path(path, s, speed, offset=0.0):
+    xy = path.offset_point(s, offset)
+    return np.array([xy[0], xy[1], float(path.heading_at(s)), speed, 0.0, 0.0])
+
+
+def _worst_fit_error(config, speed):
+    worst = 0.0
+    for s0 in np.arange(0.0, PATH.length, 2.0):
+        request = prepare_request(
+            _state_on_path(PATH, s0, speed), PATH, ENVELOPE, 1.0, s_hint=s0, config=config
+        )
+        sigma = np.linspace(0.0, speed * config.horizon, 200)
+        px, py = request.reference(sigma)
+        truth = extended_position(PATH, request.s0 + sigma)
+        worst = max(worst, float(np.max(np.hypot(px - truth[:, 0], py - truth[:, 1]))))
+    return worst
+
+
+@pytest.mark.parametrize("speed", [5.0, 10.0, 20.0, 30.0])
+def test_spline_reference_stays_within_2_cm_of_the_paper_path(speed):
+    assert _worst_fit_error(HorizonConfig(), speed) <= 0.02
+
+
+def test_paper_quintic_fit_error_grows_with_speed():
+    # The paper's single fifth-order polynomial: measured, README "Reference fits".
+    slow, fast = _worst_fit_error(PAPER_CONFIG, 5.0), _worst_fit_error(PAPER_CONFIG, 20.0)
+    assert slow < 0.06
+    assert fast > 10 * slow
+
+
+def test_quintic_is_exact_on_a_straight():
+    path = ReferencePath.from_segments([Straight(200.0)], start_heading=0.4)
+    request = prepare_request(
+        _state_on_path(path, 50.0, 20.0), path, ENVELOPE, 1.0, config=PAPER_CONFIG
+    )
+    sigma = np.linspace(0, 60, 50)
+    px, py = request.reference(sigma)
+    truth = path.position(50.0 + sigma)
+    assert np.allclose(px, truth[:, 0], atol=1e-6) and np.allclose(py, truth[:, 1], atol=1e-6)
+
+
+@given(radius=st.floats(10.0, 200.0), speed=st.floats(2.0, 35.0), mu=st.floats(0.3, 1.2))
+def test_v_max_follows_algorithm_1_on_a_circle(radius, speed, mu):
+    path = ReferencePath.from_segments([Arc(radius, 2.5)])
+    s0 = 0.2 * path.length
+    request = prepare_request(_state_on_path(path, s0, speed), path, ENVELOPE, mu, s_hint=s0)
+    envelope = ENVELOPE.scaled(mu)
+    expected = min(speed + envelope.a_max(speed) * 3.0, np.sqrt(mu * GRAVITY * radius))
+    assert request.kappa_max == pytest.approx(1 / radius, rel=1e-6)
+    assert request.v_max == pytest.approx(expected, rel=1e-6)
+    assert request.a_max == pytest.approx(mu * (4.3 - 0.009 * speed))
+
+
+def test_fit_curvature_is_inflated_where_a_straight_meets_the_hairpin():
+    # DESIGN.md pitfall 3: the quintic's curvature exceeds the path's; "path" is the default.
+    s0 = 460.0  # 14 m before the R = 10 m half circle
+    state = _state_on_path(PATH, s0, 15.0)
+    from_path = prepare_request(state, PATH, ENVELOPE, 1.0, s_hint=s0)
+    from_fit = prepare_request(state, PATH, ENVELOPE, 1.0, s_hint=s0, config=PAPER_CONFIG)
+    assert from_path.kappa_max == pytest.approx(0.1, rel=1e-6)
+    assert from_fit.kappa_max > 1.5 * from_path.kappa_max
+
+
+def test_closest_point_and_lateral_offset_of_the_state():
+    request = prepare_request(
+        _state_on_path(PATH, 100.0, 12.0, offset=0.7), PATH, ENVELOPE, 1.0, s_hint=95.0
+    )
+    assert request.s0 == pytest.approx(100.0, abs=1e-3)
+    px, py = request.reference(0.0)
+    assert np.hypot(px - request.state[0], py - request.state[1]) == pytest.approx(0.7, abs=0.01)
+
+
+def test_extended_window_covers_an_accelerating_plan_and_paper_window_does_not():
+    state = _state_on_path(PATH, 10.0, 10.0)
+    extended = prepare_request(state, PATH, ENVELOPE, 1.0, s_hint=10.0)
+    paper = prepare_request(state, PATH, ENVELOPE, 1.0, s_hint=10.0, config=PAPER_CONFIG)
+    assert paper.fit_window == pytest.approx((0.0, 30.0))
+    # (v0 + a_max T / 2) T + 5 = (10 + 4.21 * 1.5) * 3 + 5
+    assert extended.fit_window[1] == pytest.approx((10 + (4.3 - 0.09) * 1.5) * 3 + 5)
+    assert extended.fit_window[0] == pytest.approx(-2.0)
+
+
+def test_low_speed_horizon_has_a_minimum_length():
+    request = prepare_request(
+        _state_on_path(PATH, 10.0, 0.5), PATH, ENVELOPE, 1.0, config=PAPER_CONFIG
+    )
+    assert request.fit_window[1] == pytest.approx(HorizonConfig().min_length)
+
+
+def test_horizon_past_the_end_continues_straight():
+    s0 = PATH.length - 5.0
+    request = prepare_request(_state_on_path(PATH, s0, 20.0), PATH, ENVELOPE, 1.0, s_hint=s0)
+    px, py = request.reference(40.0)
+    end, h = PATH.xy[-1], PATH.heading[-1]
+    assert np.hypot(px - (end[0] + 35 * np.cos(h)), py - (end[1] + 35 * np.sin(h))) < 0.02
+
+
+def test_relevant_obstacles_are_those_in_the_window_nearest_first():
+    placed = [
+        place_obstacle(CircleObstacle(*PATH.offset_point(s, 0.4), 1.0), PATH)
+        for s in (150.0, 30.0, 60.0, 12.0)
+    ]
+    request = prepare_request(
+        _state_on_path(PATH, 20.0, 10.0), PATH, ENVELOPE, 1.0, obstacles=tuple(placed), s_hint=20.0
+    )
+    centres = [p.centre for p in request.obstacles]
+    expected = [placed[3].parabola.centre, placed[1].parabola.centre, placed[2].parabola.centre]
+    assert centres == expected  # 12 m (8 m behind), 30 m, 60 m; 150 m is out of range
+
+
+def test_request_is_immutable():
+    request = prepare_request(_state_on_path(PATH, 20.0, 10.0), PATH, ENVELOPE, 1.0)
+    with pytest.raises(ValueError):
+        request.state[0] = 1.0
+    with pytest.raises(AttributeError):
+        request.v_max = 3.0
+
+
+def test_non_finite_state_is_named():
+    state = _state_on_path(PATH, 20.0, 10.0)
+    state[3] = np.nan
+    with pytest.raises(ValueError, match="VX"):
+        prepare_request(state, PATH, ENVELOPE, 1.0)
+    with pytest.raises(ValueError, match="mu must be > 0"):
+        prepare_request(_state_on_path(PATH, 20.0, 10.0), PATH, ENVELOPE, 0.0)
