@@ -16,7 +16,6 @@ import json
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -40,7 +39,7 @@ class AccelerationEnvelope:
     a_max_coeffs: tuple[float, ...]  # a_max(v0) polynomial, m/s^2, lowest order first
     gamma: float  # rad/m, u_psi = gamma u_y
     mu_ref: float = 1.0  # road friction the numbers hold for
-    metadata: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), compare=False)
+    metadata: dict = field(default_factory=dict, compare=False)  # vehicle, tire, samples, seed...
 
     def __post_init__(self):
         if not (self.alpha > 0 and self.beta > 0 and self.mu_ref > 0):
@@ -140,7 +139,7 @@ class AccelerationEnvelope:
                 a_max_coeffs=tuple(float(c) for c in data["a_max_coeffs"]),
                 gamma=float(data["gamma"]),
                 mu_ref=float(data["mu_ref"]),
-                metadata=MappingProxyType(dict(data.get("metadata", {}))),
+                metadata=dict(data.get("metadata", {})),
             )
         except (TypeError, ValueError, IndexError) as err:
             raise EnvelopeError(f"{source}: {err}") from None
@@ -171,7 +170,7 @@ def paper_envelope() -> AccelerationEnvelope:
         a_max_coeffs=(4.3, -0.009),
         gamma=0.56,
         mu_ref=1.0,
-        metadata=MappingProxyType({"source": "Altche et al. 2017, section III"}),
+        metadata={"source": "Altche et al. 2017, section III"},
     )
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from types import MappingProxyType
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -108,7 +107,7 @@ class Plan:
     success: bool
     status: str  # the solver's own word
     cost: float = float("nan")
-    cost_terms: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+    cost_terms: dict = field(default_factory=dict, compare=False)  # name -> value
     iterations: int = 0
     solve_time_s: float = 0.0  # wall time of plan(), s
     solver_time_s: float = 0.0  # time inside the numerical solver, s

@@ -20,6 +20,7 @@ from enum import IntEnum
 import casadi as ca
 import numpy as np
 
+from nearlimit.models import rk4_step
 from nearlimit.symbolic import enable_casadi_numpy
 from sim.tire import combined_forces
 from sim.vehicle import VehicleParams
@@ -201,14 +202,6 @@ class PlantStateError(ValueError):
     """A plant state or input that is not finite, or has the wrong shape."""
 
 
-def _rk4(f, x, u, mu, dt):
-    k1 = f(x, u, mu)
-    k2 = f(x + dt / 2 * k1, u, mu)
-    k3 = f(x + dt / 2 * k2, u, mu)
-    k4 = f(x + dt * k3, u, mu)
-    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
 def _jit_options() -> dict:
     """CasADi JIT through the system C compiler when one is present, else the SX virtual machine.
 
@@ -229,7 +222,9 @@ class Plant:
     """The 9-DoF car: fixed-step RK4 integration of :func:`dynamics`.
 
     ``dt`` is the integration step (s); ``block`` steps are fused into one compiled call
-    (the controller period is typically ``block * dt``). Holds the compiled functions and
+    (the controller period is typically ``block * dt``). ``hold_body=True`` freezes the body's
+    position and velocities (the envelope identification measures the tire forces at a given
+    body state once wheel slip and load transfer have settled). Holds the compiled functions and
     their evaluation buffers: build one Plant and step it many times, from one thread.
     """
 
@@ -240,6 +235,7 @@ class Plant:
         dt: float = 1e-3,
         block: int = 10,
         jit: bool = True,
+        hold_body: bool = False,
     ):
         if not (dt > 0 and np.isfinite(dt)):
             raise ValueError(f"plant step dt must be > 0, got {dt}")
@@ -253,6 +249,9 @@ class Plant:
         u = ca.SX.sym("u", N_INPUTS)
         m = ca.SX.sym("mu")
         xdot, outs = dynamics(x, u, self.vehicle, m)
+        if hold_body:
+            # Body position and velocities frozen; wheels, roll and pitch still evolve.
+            xdot = [0.0 if i <= S.YAW_RATE else xdot[i] for i in range(N_STATES)]
         out_exprs = [
             ca.vertcat(*v) if isinstance(v, list) else ca.vertcat(v) for v in outs.values()
         ]
@@ -264,7 +263,7 @@ class Plant:
         self._step_one = ca.Function(
             "plant_step",
             [x, u, m],
-            [_rk4(self._derivative, x, u, m, self.dt)],
+            [rk4_step(self._derivative, x, u, self.dt, m)],
             _jit_options() if jit else {},
         )
         # CasADi's buffer interface evaluates without Python-side conversions: the call

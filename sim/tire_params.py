@@ -13,7 +13,6 @@ import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from types import MappingProxyType
 
 logger = logging.getLogger(__name__)
 
@@ -104,7 +103,7 @@ class TireParams:
     lyka: float = 1.0
     lvyka: float = 1.0
     # Keys of the file that this steady-state, zero-camber model does not use, kept verbatim.
-    unused: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), compare=False)
+    unused: dict = field(default_factory=dict, compare=False)
 
 
 _MODEL_KEYS = frozenset(f.name for f in dataclasses.fields(TireParams) if f.name != "unused")
@@ -180,7 +179,7 @@ def parse_tir(text: str, source: str = "<string>") -> TireParams:
     for key in ("fnomin", "unloaded_radius"):
         if key in values and values[key] <= 0.0:
             raise TirFileError(f"{source}: key {key.upper()} must be > 0, got {values[key]}")
-    return TireParams(**values, unused=MappingProxyType(unused))
+    return TireParams(**values, unused=unused)
 
 
 def load_tir(path: str | Path) -> TireParams:

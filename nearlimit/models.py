@@ -1,0 +1,102 @@
+"""The planning models, written once for numpy arrays and CasADi symbols.
+
+- :func:`double_integrator`: the paper's f_2di, eq. (7), plus s_dot = sqrt(v_x^2 + v_y^2),
+  with u_psi = gamma u_y substituted.
+- :func:`kinematic_bicycle`: the paper's section V baseline (from Kong et al. 2015), plus
+  s_dot = v.
+
+Both return a list-free 1-d result: a numpy array for numpy input, a CasADi column for
+symbolic input (via :func:`nearlimit.symbolic.vertcat`). Integrators take any such ``f``.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+
+from nearlimit.planning import DI
+from nearlimit.symbolic import enable_casadi_numpy, vertcat
+
+enable_casadi_numpy()
+
+
+class DIU(IntEnum):
+    """Double-integrator controls (u_psi = gamma u_y is not a free control)."""
+
+    UX = 0  # m/s^2, longitudinal acceleration, vehicle frame
+    UY = 1  # m/s^2, lateral acceleration, vehicle frame
+
+
+class KB(IntEnum):
+    """Kinematic-bicycle state plus the path coordinate."""
+
+    X = 0  # m
+    Y = 1  # m
+    PSI = 2  # rad
+    V = 3  # m/s, speed
+    S = 4  # m, arc length along the reference, relative to s0
+
+
+class KBU(IntEnum):
+    """Kinematic-bicycle controls."""
+
+    A = 0  # m/s^2, longitudinal acceleration
+    DELTA = 1  # rad, front steering angle
+
+
+def double_integrator(state, control, gamma: float):
+    """f_2di of the paper, eq. (7), plus s_dot.
+
+    state: (7,) [X, Y, psi, v_x, v_y, v_psi, s] (see :class:`~nearlimit.planning.DI`);
+    control: (2,) [u_x, u_y] in m/s^2; gamma: rad/m, u_psi = gamma u_y.
+    Returns d(state)/dt, (7,).
+    """
+    psi, vx, vy, vpsi = state[DI.PSI], state[DI.VX], state[DI.VY], state[DI.VPSI]
+    ux, uy = control[DIU.UX], control[DIU.UY]
+    return vertcat(
+        vx * np.cos(psi) - vy * np.sin(psi),
+        vx * np.sin(psi) + vy * np.cos(psi),
+        vpsi,
+        ux,
+        uy,
+        gamma * uy,
+        np.sqrt(vx * vx + vy * vy),
+    )
+
+
+def bicycle_slip(delta, cg_to_front: float, cg_to_rear: float):
+    """beta = l_r / (l_f + l_r) tan(delta), the paper's side-slip term (section V)."""
+    return cg_to_rear / (cg_to_front + cg_to_rear) * np.tan(delta)
+
+
+def kinematic_bicycle(state, control, cg_to_front: float, cg_to_rear: float):
+    """The paper's kinematic bicycle (section V) plus s_dot = v.
+
+    state: (5,) [X, Y, psi, v, s] (:class:`KB`); control: (2,) [a (m/s^2), delta (rad)];
+    l_f, l_r in m. Returns d(state)/dt, (5,).
+    """
+    psi, v = state[KB.PSI], state[KB.V]
+    beta = bicycle_slip(control[KBU.DELTA], cg_to_front, cg_to_rear)
+    slip_angle = np.arctan(beta)
+    return vertcat(
+        v * np.cos(psi + slip_angle),
+        v * np.sin(psi + slip_angle),
+        v / cg_to_rear * np.sin(slip_angle),
+        control[KBU.A],
+        v,
+    )
+
+
+def euler_step(f, state, control, step: float, *params):
+    """Explicit Euler: x + h f(x, u, *params) (the paper's discretization, eq. (11b))."""
+    return state + step * f(state, control, *params)
+
+
+def rk4_step(f, state, control, step: float, *params):
+    """Classical Runge-Kutta step of ``f(x, u, *params)``."""
+    k1 = f(state, control, *params)
+    k2 = f(state + step / 2 * k1, control, *params)
+    k3 = f(state + step / 2 * k2, control, *params)
+    k4 = f(state + step * k3, control, *params)
+    return state + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)

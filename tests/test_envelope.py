@@ -1,0 +1,149 @@
+"""The acceleration envelope: paper preset, friction scaling, margins, files, identification."""
+
+import numpy as np
+import pytest
+
+from nearlimit.envelope import (
+    MARGIN_NAMES,
+    AccelerationEnvelope,
+    EnvelopeError,
+    envelope_preset,
+    identified_envelope,
+    paper_envelope,
+)
+from sim.identify import (
+    IdentificationConfig,
+    boundary_share_inside,
+    fit_envelope,
+    hold_time_study,
+    hull_radius,
+    region_radius,
+    sample_accelerations,
+)
+from sim.vehicle import GRAVITY, VehicleParams
+
+PAPER = paper_envelope()
+
+
+def test_paper_preset_holds_the_papers_numbers():
+    assert (PAPER.alpha, PAPER.beta, PAPER.gamma) == (9.4, 9.0, 0.56)
+    assert PAPER.a_min(0.0) == pytest.approx(-9.3)
+    assert PAPER.a_min(20.0) == pytest.approx(-9.3 - 0.013 * 20 + 0.00072 * 400)
+    assert PAPER.a_max(20.0) == pytest.approx(4.3 - 0.009 * 20)
+    assert PAPER.margins(np.array([0.0, 0.0]), 10.0)[1] == pytest.approx(15.3)
+
+
+def test_friction_scales_force_terms_not_gamma_or_slopes():
+    wet = PAPER.scaled(0.5)
+    assert (wet.alpha, wet.beta) == pytest.approx((4.7, 4.5))
+    assert wet.polygon_b == pytest.approx((7.65, 7.65))
+    assert wet.a_min(15.0) == pytest.approx(0.5 * PAPER.a_min(15.0))
+    assert wet.a_max(15.0) == pytest.approx(0.5 * PAPER.a_max(15.0))
+    assert wet.gamma == PAPER.gamma and wet.polygon_a == PAPER.polygon_a
+    assert wet.mu_ref == 0.5
+    assert wet.scaled(1.0) == PAPER
+
+
+def test_margins_are_negative_exactly_where_violated():
+    controls = np.array(
+        [
+            [0.0, 0.0],  # inside everything
+            [0.0, 9.5],  # outside the ellipse (beta = 9)
+            [4.0, 5.0],  # polygon: 2.6 * 4 + 5 = 15.4 > 15.3
+            [-9.5, 0.0],  # below a_min and outside the ellipse
+            [4.3, 0.0],  # above a_max(10) = 4.21
+        ]
+    )
+    m = PAPER.margins(controls, 10.0)
+    assert m.shape == (5, len(MARGIN_NAMES))
+    assert np.all(m[0] > 0)
+    assert m[1, 0] < 0 and np.all(m[1, 1:] > 0)
+    assert m[2, 1] == pytest.approx(-0.1) and m[2, 0] > 0
+    assert m[3, 0] < 0 and m[3, 3] < 0
+    assert m[4, 4] == pytest.approx(4.21 - 4.3)
+
+
+def test_envelope_file_round_trip(tmp_path):
+    path = tmp_path / "env.json"
+    PAPER.save(path)
+    back = AccelerationEnvelope.load(path)
+    assert back == PAPER and back.metadata == PAPER.metadata
+
+
+def test_bad_envelope_files_are_named(tmp_path):
+    path = tmp_path / "broken.json"
+    path.write_text('{"alpha": 9.0}')
+    with pytest.raises(EnvelopeError, match=r"broken\.json: missing fields"):
+        AccelerationEnvelope.load(path)
+    path.write_text("not json")
+    with pytest.raises(EnvelopeError, match="cannot read envelope file"):
+        AccelerationEnvelope.load(path)
+    with pytest.raises(EnvelopeError, match="unknown envelope preset"):
+        envelope_preset("wet")
+
+
+def test_shipped_envelope_loads_and_matches_its_metadata():
+    env = identified_envelope()
+    assert envelope_preset("identified") == env
+    meta = env.metadata
+    assert env.mu_ref == 1.0 and meta["mu"] == 1.0
+    assert meta["samples"] == meta["samples_per_speed"] * len(meta["speeds"])
+    assert meta["seed"] == 0 and "BMW 320i" in meta["vehicle"]
+    assert all(row["boundary_inside"] >= 0.99 for row in meta["fit_per_speed"])
+
+
+@pytest.fixture(scope="module")
+def small_identification():
+    config = IdentificationConfig(speeds=(5.0, 15.0, 30.0), samples_per_speed=60, chunk=30, seed=7)
+    samples = sample_accelerations(config, workers=1)
+    return config, samples, fit_envelope(samples)
+
+
+def test_identified_envelope_is_an_inner_approximation_of_its_samples(small_identification):
+    _, samples, fit = small_identification
+    e = fit.envelope
+    for speed in (5.0, 15.0, 30.0):
+        m = samples.at_speed(speed)
+        hull = hull_radius(np.column_stack([samples.ax[m], samples.ay[m]]))
+        region = region_radius(
+            e.alpha,
+            e.beta,
+            e.polygon_a[0][0],
+            e.polygon_b[0],
+            a_min=e.a_min(speed),
+            a_max=e.a_max(speed),
+        )
+        assert boundary_share_inside(region, hull) >= 0.99
+    assert all(p.boundary_inside >= 0.99 for p in fit.per_speed)
+
+
+def test_identified_semi_axes_are_near_the_tire_limit(small_identification):
+    _, _, fit = small_identification
+    mu_g = 1.0 * GRAVITY
+    assert fit.envelope.alpha == pytest.approx(mu_g, rel=0.25)
+    assert fit.envelope.beta == pytest.approx(mu_g, rel=0.25)
+
+
+def test_identified_a_max_respects_the_drivetrain(small_identification):
+    _, _, fit = small_identification
+    v = VehicleParams()
+    for speed in (5.0, 15.0, 30.0):
+        torque_limit = v.max_drive_torque / v.wheel_radius / v.mass
+        power_limit = v.max_power / (v.mass * speed)
+        assert fit.envelope.a_max(speed) <= min(torque_limit, power_limit) + 1e-9
+
+
+def test_same_seed_same_envelope(small_identification):
+    config, samples, fit = small_identification
+    again = sample_accelerations(config, workers=2)
+    assert np.array_equal(again.ax, samples.ax) and np.array_equal(again.yaw_acc, samples.yaw_acc)
+    assert fit_envelope(again).envelope == fit.envelope
+    other = sample_accelerations(
+        IdentificationConfig(speeds=(5.0,), samples_per_speed=10, seed=8), workers=1
+    )
+    assert not np.allclose(other.ax, samples.ax[samples.at_speed(5.0)][:10])
+
+
+def test_hold_time_settles_within_one_percent():
+    study = hold_time_study()
+    assert max(study.values()) < 0.01

@@ -1,0 +1,105 @@
+"""Planning models against hand-derived motion; numpy and CasADi evaluations agree."""
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nearlimit.models import (
+    KB,
+    bicycle_slip,
+    double_integrator,
+    euler_step,
+    kinematic_bicycle,
+    rk4_step,
+)
+from nearlimit.planning import DI
+
+LF, LR = 1.156, 1.423
+
+
+def _integrate(f, state, control, duration, step, *params):
+    x = np.array(state, dtype=float)
+    count = int(np.ceil(duration / step))
+    for _ in range(count):
+        x = rk4_step(f, x, np.asarray(control, dtype=float), duration / count, *params)
+    return x
+
+
+def test_double_integrator_straight_line_at_constant_speed():
+    x = _integrate(
+        double_integrator, [1.0, 2.0, 0.5, 12.0, 0.0, 0.0, 0.0], [0.0, 0.0], 3.0, 0.01, 0.56
+    )
+    assert x[DI.X] == pytest.approx(1 + 36 * np.cos(0.5))
+    assert x[DI.Y] == pytest.approx(2 + 36 * np.sin(0.5))
+    assert x[DI.S] == pytest.approx(36.0)
+    assert x[DI.VX] == pytest.approx(12.0)
+
+
+def test_double_integrator_circle_at_constant_yaw_rate():
+    speed, rate = 10.0, 0.5  # radius 20 m
+    x = _integrate(
+        double_integrator, [0, 0, 0, speed, 0, rate, 0], [0.0, 0.0], np.pi / rate, 0.001, 0.56
+    )
+    # Half a turn: the car is 2R to the left, heading backwards.
+    assert x[DI.X] == pytest.approx(0.0, abs=1e-6)
+    assert x[DI.Y] == pytest.approx(2 * speed / rate, rel=1e-6)
+    assert x[DI.PSI] == pytest.approx(np.pi)
+
+
+def test_double_integrator_couples_yaw_to_lateral_acceleration():
+    dx = double_integrator(np.zeros(7), np.array([1.5, 2.0]), 0.56)
+    assert dx[DI.VX] == 1.5 and dx[DI.VY] == 2.0
+    assert dx[DI.VPSI] == pytest.approx(0.56 * 2.0)
+
+
+def test_double_integrator_arc_length_rate_is_speed():
+    dx = double_integrator(np.array([0, 0, 0.3, 3.0, 4.0, 0, 0]), np.zeros(2), 0.56)
+    assert dx[DI.S] == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize("delta", [0.01, 0.03, -0.02])
+def test_bicycle_steady_state_turning_radius(delta):
+    speed = 8.0
+    dx = kinematic_bicycle(np.array([0, 0, 0, speed, 0]), np.array([0.0, delta]), LF, LR)
+    radius = speed / dx[KB.PSI]
+    assert radius == pytest.approx((LF + LR) / np.tan(delta), rel=2e-3)
+
+
+def test_bicycle_slip_is_the_papers_beta():
+    assert bicycle_slip(0.1, LF, LR) == pytest.approx(LR / (LF + LR) * np.tan(0.1))
+
+
+def test_bicycle_accelerates_along_its_heading():
+    x = _integrate(kinematic_bicycle, [0, 0, 0, 5.0, 0], [2.0, 0.0], 2.0, 0.01, LF, LR)
+    assert x[KB.V] == pytest.approx(9.0)
+    assert x[KB.X] == pytest.approx(5 * 2 + 0.5 * 2 * 4)
+    assert x[KB.S] == pytest.approx(x[KB.X])
+
+
+def test_euler_step_is_explicit_euler():
+    state = np.array([0, 0, 0, 10.0, 0, 0, 0])
+    nxt = euler_step(double_integrator, state, np.array([1.0, 0.0]), 0.2, 0.56)
+    assert nxt[DI.X] == pytest.approx(2.0) and nxt[DI.VX] == pytest.approx(10.2)
+
+
+@given(
+    state=st.lists(st.floats(-20, 20), min_size=7, max_size=7),
+    control=st.lists(st.floats(-10, 10), min_size=2, max_size=2),
+)
+def test_numpy_and_casadi_evaluations_agree(state, control):
+    xs, us = ca.SX.sym("x", 7), ca.SX.sym("u", 2)
+    di = ca.Function("di", [xs, us], [double_integrator(xs, us, 0.56)])
+    assert np.allclose(
+        np.asarray(di(state, control)).ravel(),
+        double_integrator(np.array(state), np.array(control), 0.56),
+    )
+    xb, ub = ca.SX.sym("x", 5), ca.SX.sym("u", 2)
+    kb = ca.Function("kb", [xb, ub], [kinematic_bicycle(xb, ub, LF, LR)])
+    bicycle_state = np.array(state[:5])
+    bicycle_control = np.array([control[0], np.clip(control[1], -0.6, 0.6)])
+    assert np.allclose(
+        np.asarray(kb(bicycle_state, bicycle_control)).ravel(),
+        kinematic_bicycle(bicycle_state, bicycle_control, LF, LR),
+    )
