@@ -59,6 +59,16 @@ class PlanRequest:
     def __post_init__(self):
         for name in ("state", "speed_limit_sigma", "speed_limit"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
+        if not (self.horizon > 0 and self.step > 0):
+            raise ValueError(
+                f"plan request: horizon and step must be > 0, got {self.horizon} s and {self.step} s"
+            )
+        if abs(self.horizon / self.step - round(self.horizon / self.step)) > 1e-9:
+            raise ValueError(
+                f"plan request: horizon {self.horizon} s is not a whole number of {self.step} s steps"
+            )
+        if self.state.shape != (6,):
+            raise ValueError(f"plan request: state must be (6,), got {self.state.shape}")
 
     @property
     def steps(self) -> int:
@@ -114,6 +124,7 @@ class Plan:
     max_violation: float = float("nan")  # max constraint violation of the returned plan
     fallback: bool = False  # True when this is the previous plan shifted or a braking plan
     message: str = ""
+    s0: float = 0.0  # m, arc length of the request's closest point (sigma is measured from it)
 
     def __post_init__(self):
         for name in ("t", "xy", "heading", "speed", "accel", "sigma", "states", "controls"):

@@ -1,0 +1,105 @@
+"""What a planner returns when its solve fails: the previous plan shifted, or a braking plan.
+
+Both planners use these, so the closed loop sees the same fallback behaviour whatever
+the solver (issue contract: a failure never raises inside a closed loop).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from nearlimit.planning import Plan, PlanRequest
+
+MIN_REMAINING = 1.0  # s, a previous plan with less horizon left than this is not reused
+
+
+def shift_plan(plan: Plan, request: PlanRequest, status: str, message: str) -> Plan | None:
+    """The previous plan resampled from ``request.time`` on, its last state held; None when
+    less than MIN_REMAINING seconds of it remain. sigma is re-expressed from the new s0."""
+    remaining = plan.t[-1] - request.time
+    if remaining < MIN_REMAINING:
+        return None
+    t = request.time + request.step * np.arange(request.steps + 1)
+    tc = np.clip(t, plan.t[0], plan.t[-1])
+    xy = np.column_stack(
+        [np.interp(tc, plan.t, plan.xy[:, 0]), np.interp(tc, plan.t, plan.xy[:, 1])]
+    )
+    speed = np.interp(tc, plan.t, plan.speed)
+    heading = np.interp(tc, plan.t, plan.heading)
+    k = np.clip(np.searchsorted(plan.t, tc[:-1], side="right") - 1, 0, len(plan.accel) - 1)
+    accel = np.where(t[:-1] < plan.t[-1], plan.accel[k], 0.0)
+    # Speed and position beyond the old plan's end: hold the last speed, extrapolate along the heading.
+    beyond = np.maximum(t - plan.t[-1], 0.0)
+    xy += (
+        beyond[:, None]
+        * plan.speed[-1]
+        * np.column_stack([np.cos(plan.heading[-1]), np.sin(plan.heading[-1])])
+    )
+    sigma_old = np.interp(tc, plan.t, plan.sigma) + beyond * plan.speed[-1]
+    sigma = sigma_old - (request.s0 - plan.s0)
+    states = np.zeros((len(t), plan.states.shape[1]))
+    for i, column in enumerate(plan.states.T):
+        states[:, i] = np.interp(tc, plan.t, column)
+    controls = plan.controls[k]
+    return replace(
+        plan,
+        t=t,
+        xy=xy,
+        heading=heading,
+        speed=speed,
+        accel=accel,
+        sigma=sigma,
+        states=states,
+        controls=controls,
+        success=False,
+        status=status,
+        fallback=True,
+        message=message,
+        cost=float("nan"),
+        cost_terms={},
+        iterations=0,
+        s0=request.s0,
+    )
+
+
+def braking_plan(
+    request: PlanRequest,
+    deceleration: float,
+    model: str,
+    states: np.ndarray | None = None,
+    status: str = "fallback",
+    message: str = "",
+) -> Plan:
+    """Brake along the reference at ``deceleration`` (m/s^2, > 0) from the request's speed.
+
+    Positions follow the request's reference p_X, p_Y from the closest point; used when a
+    solve fails and there is no previous plan to reuse.
+    """
+    t_rel = request.step * np.arange(request.steps + 1)
+    v0 = max(request.v0, 0.0)
+    stop = v0 / deceleration if deceleration > 0 else np.inf
+    tc = np.minimum(t_rel, stop)
+    sigma = v0 * tc - 0.5 * deceleration * tc**2
+    speed = np.maximum(v0 - deceleration * t_rel, 0.0)
+    px, py = request.reference(sigma)
+    dx, dy = request.ref_x(sigma, 1), request.ref_y(sigma, 1)
+    heading = np.unwrap(np.arctan2(dy, dx))
+    accel = np.where(t_rel[:-1] < stop, -deceleration, 0.0)
+    return Plan(
+        t=request.time + t_rel,
+        xy=np.column_stack([px, py]),
+        heading=heading,
+        speed=speed,
+        accel=accel,
+        sigma=sigma,
+        states=np.zeros((request.steps + 1, 0)) if states is None else states,
+        controls=np.zeros((request.steps, 0)),
+        model=model,
+        success=False,
+        status=status,
+        fallback=True,
+        message=message,
+        s0=request.s0,
+    )

@@ -1,0 +1,203 @@
+"""Transcription of the paper's MPC, eqs. (11), (13), (14), into one CasADi NLP.
+
+Decision variables (blocks, stage-major inside each): states x_k, k = 0..K; controls u_k,
+k = 0..K-1; slacks [v_tol, X_tol, Y_tol, O_tol]_k for the states k = 1..K. Constraints,
+per stage k = 0..K-1 (blocks): explicit-Euler dynamics x_{k+1} - x_k - h f(x_k, u_k) = 0
+(eq. 11b); the envelope on u_k (eqs. 11d-11g: ellipse and polygon as inequalities, the
+a_min/a_max and steering bounds as variable bounds); and on the state x_{k+1} the slack
+constraints of eq. (14) written as two linear inequalities per absolute value, plus
+O_tol >= p_o(X, Y) for every obstacle slot (the soft collision constraint). The initial
+state x_0 = x(t0) (eq. 11c) is imposed through equal bounds.
+
+The paper sums the cost over k = 0..K-1, which charges the fixed x_0 and leaves x_K and
+u_{K-1} free; we charge the states k = 1..K, the same number of terms, shifted by one.
+A small weight on the controls (``MpcWeights.control``, default 1e-4) makes the solution
+unique where the tracking cost is flat; set it to 0 for the paper's cost.
+
+Everything that changes between solves is a parameter: x(t0), v_max, a_min(v0),
+a_max(v0), the reference's knots and coefficients, and ``obstacle_slots`` parabolas
+(unused slots hold p = -1, which no slack can feel).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from nearlimit.envelope import AccelerationEnvelope
+from nearlimit.models import DIU, KB, KBU, double_integrator, kinematic_bicycle
+from nearlimit.planning import DI, PlanRequest
+from nearlimit.symbolic import enable_casadi_numpy
+
+enable_casadi_numpy()
+
+Model = Literal["double-integrator", "kinematic-bicycle"]
+SLACKS = ("v_tol", "X_tol", "Y_tol", "O_tol")
+INACTIVE_PARABOLA = (-1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class MpcWeights:
+    """Cost weights of eq. (13): the paper's w_v = 1, w_X = w_Y = 10, w_o = 100."""
+
+    speed: float = 1.0  # w_v
+    x: float = 10.0  # w_X
+    y: float = 10.0  # w_Y
+    obstacle: float = 100.0  # w_o
+    control: float = 1e-4  # ours: sum |u|^2 regularization (0 for the paper's exact cost)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Sizes of the problem's blocks."""
+
+    steps: int  # K
+    nx: int
+    nu: int
+    pieces: int  # reference pieces
+    order: int  # reference polynomial order
+    slots: int  # obstacle slots
+    n_env: int  # envelope inequalities per stage
+
+    @property
+    def n_w(self) -> int:
+        return (self.steps + 1) * self.nx + self.steps * self.nu + self.steps * len(SLACKS)
+
+    def split_w(self, w: np.ndarray):
+        """(states (K+1, nx), controls (K, nu), slacks (K, 4)) from the flat variable vector."""
+        w = np.asarray(w).ravel()
+        a = (self.steps + 1) * self.nx
+        b = a + self.steps * self.nu
+        return w[:a].reshape(self.steps + 1, self.nx), w[a:b].reshape(self.steps, self.nu), w[b:].reshape(self.steps, len(SLACKS))
+
+    def join_w(self, states, controls, slacks) -> np.ndarray:
+        return np.concatenate([np.ravel(states), np.ravel(controls), np.ravel(slacks)])
+
+    @property
+    def g_blocks(self) -> tuple[tuple[str, int], ...]:
+        """(name, rows per stage) of the constraint blocks, in order."""
+        return (("dynamics", self.nx), ("envelope", self.n_env), ("tracking", 6), ("obstacles", self.slots))
+
+
+def piecewise_eval(sigma, knots, coeffs):
+    """p(sigma) of :class:`~nearlimit.reference.PiecewisePolynomial` on CasADi symbols.
+
+    knots: (P + 1,) symbols, coeffs: (P, n + 1) symbols (lowest order first). The last piece
+    whose knot is at or below sigma is used (the first and last extrapolate).
+    """
+    pieces, terms = coeffs.shape
+
+    def piece(j):
+        u = sigma - knots[j]
+        value = coeffs[j, terms - 1]
+        for k in range(terms - 2, -1, -1):
+            value = value * u + coeffs[j, k]
+        return value
+
+    value = piece(0)
+    for j in range(1, pieces):
+        value = ca.if_else(sigma >= knots[j], piece(j), value)
+    return value
+
+
+def build_problem(
+    model: Model,
+    steps: int,
+    step: float,
+    gamma: float,
+    weights: MpcWeights,
+    pieces: int,
+    order: int,
+    slots: int,
+    cg_to_front: float = 1.156,
+    cg_to_rear: float = 1.423,
+):
+    """The NLP dictionary {x, p, f, g}, the layout and the named cost terms (CasADi Function)."""
+    nx, nu = (7, 2) if model == "double-integrator" else (5, 2)
+    n_env = 3 if model == "double-integrator" else 0
+    layout = Layout(steps, nx, nu, pieces, order, slots, n_env)
+    w = ca.SX.sym("w", layout.n_w)
+    a = (steps + 1) * nx
+    b = a + steps * nu
+    X = ca.reshape(w[:a], nx, steps + 1).T
+    U = ca.reshape(w[a:b], nu, steps).T
+    SL = ca.reshape(w[b:], len(SLACKS), steps).T
+
+    # Parameters: x0 (nx), v_max, env (alpha, beta, A (2x2), b (2)), knots, coeffs x, coeffs y, obstacles.
+    p_x0 = ca.SX.sym("x0", nx)
+    p_vmax = ca.SX.sym("v_max")
+    p_env = ca.SX.sym("env", 8)
+    p_knots = ca.SX.sym("knots", pieces + 1)
+    p_cx = ca.SX.sym("cx", pieces * (order + 1))
+    p_cy = ca.SX.sym("cy", pieces * (order + 1))
+    p_obs = ca.SX.sym("obs", slots * 6)
+    params = ca.vertcat(p_x0, p_vmax, p_env, p_knots, p_cx, p_cy, p_obs)
+    cx = ca.reshape(p_cx, order + 1, pieces).T
+    cy = ca.reshape(p_cy, order + 1, pieces).T
+
+    g_dyn, g_env, g_track, g_obs = [], [], [], []
+    terms = {"speed": 0, "x": 0, "y": 0, "obstacle": 0, "control": 0}
+    for k in range(steps):
+        xk, uk = X[k, :].T, U[k, :].T
+        if model == "double-integrator":
+            f = double_integrator(xk, uk, gamma)
+        else:
+            f = kinematic_bicycle(xk, uk, cg_to_front, cg_to_rear)
+        g_dyn.append(X[k + 1, :].T - xk - step * f)
+        if model == "double-integrator":
+            alpha, beta = p_env[0], p_env[1]
+            A = ca.reshape(p_env[2:6], 2, 2)
+            ux, uy = uk[DIU.UX], uk[DIU.UY]
+            g_env.append(ca.vertcat((ux / alpha) ** 2 + (uy / beta) ** 2, A[0, 0] * ux + A[0, 1] * uy - p_env[6], A[1, 0] * ux + A[1, 1] * uy - p_env[7]))
+        x_next = X[k + 1, :].T
+        if model == "double-integrator":
+            px, py, psig, pv = x_next[DI.X], x_next[DI.Y], x_next[DI.S], x_next[DI.VX]
+        else:
+            px, py, psig, pv = x_next[KB.X], x_next[KB.Y], x_next[KB.S], x_next[KB.V]
+        ref_x = piecewise_eval(psig, p_knots, cx)
+        ref_y = piecewise_eval(psig, p_knots, cy)
+        v_tol, x_tol, y_tol, o_tol = SL[k, 0], SL[k, 1], SL[k, 2], SL[k, 3]
+        g_track.append(ca.vertcat(v_tol - (p_vmax - pv), v_tol + (p_vmax - pv), x_tol - (px - ref_x), x_tol + (px - ref_x), y_tol - (py - ref_y), y_tol + (py - ref_y)))
+        obstacle_rows = []
+        for j in range(slots):
+            c = p_obs[6 * j : 6 * j + 6]
+            value = c[0] + c[1] * px + c[2] * py + c[3] * px * px + c[4] * px * py + c[5] * py * py
+            obstacle_rows.append(o_tol - value)
+        g_obs.append(ca.vertcat(*obstacle_rows) if obstacle_rows else ca.SX(0, 1))
+        terms["speed"] += weights.speed * v_tol**2
+        terms["x"] += weights.x * x_tol**2
+        terms["y"] += weights.y * y_tol**2
+        terms["obstacle"] += weights.obstacle * o_tol**2
+        terms["control"] += weights.control * ca.sumsqr(uk)
+    cost = terms["speed"] + terms["x"] + terms["y"] + terms["obstacle"] + terms["control"]
+    g = ca.vertcat(*(ca.vertcat(*block) for block in (g_dyn, g_env, g_track, g_obs) if block))
+    nlp = {"x": w, "p": params, "f": cost, "g": g}
+    cost_terms = ca.Function("cost_terms", [w, params], [terms[n] for n in terms], ["w", "p"], list(terms))
+    return nlp, layout, cost_terms
+
+
+def pack_parameters(request: PlanRequest, layout: Layout, model: Model, slots: int) -> tuple[np.ndarray, int]:
+    """The parameter vector for ``request``; also returns how many obstacles were dropped."""
+    x = request.state
+    if model == "double-integrator":
+        x0 = np.concatenate([x, [0.0]])
+    else:
+        x0 = np.array([x[DI.X], x[DI.Y], x[DI.PSI], np.hypot(x[DI.VX], x[DI.VY]), 0.0])
+    env: AccelerationEnvelope = request.envelope
+    env_vec = np.concatenate([[env.alpha, env.beta], env.polygon_matrix.T.ravel(), env.polygon_rhs])
+    if request.ref_x.pieces != layout.pieces or request.ref_x.order != layout.order:
+        raise ValueError(
+            f"plan request: reference has {request.ref_x.pieces} pieces of order {request.ref_x.order}, "
+            f"the planner was built for {layout.pieces} of order {layout.order} (use the same HorizonConfig)"
+        )
+    knots = request.ref_x.knots
+    obstacles = list(request.obstacles[:slots])
+    dropped = len(request.obstacles) - len(obstacles)
+    obs = [o.coefficients for o in obstacles] + [INACTIVE_PARABOLA] * (slots - len(obstacles))
+    params = np.concatenate(
+        [x0, [request.v_max], env_vec, knots, request.ref_x.coeffs.ravel(), request.ref_y.coeffs.ravel(), np.ravel(obs) if slots else []]
+    )
+    return params, dropped
