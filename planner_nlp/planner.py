@@ -20,14 +20,32 @@ import numpy as np
 
 from nearlimit.fallback import braking_plan, shift_plan
 from nearlimit.horizon import HorizonConfig
-from nearlimit.models import DIU, KB, KBU, double_integrator, kinematic_bicycle
+from nearlimit.models import DIU, KB, KBU
 from nearlimit.planning import DI, Plan, PlanRequest
-from planner_nlp.problem import SLACKS, Layout, Model, MpcWeights, build_problem, pack_parameters
+from planner_nlp.problem import SLACKS, Model, MpcWeights, build_problem, pack_parameters
+from planner_nlp.sqp import GaussNewtonSqp
 
 logger = logging.getLogger(__name__)
 
 Mode = Literal["realtime", "converged"]
 REALTIME_ITERATIONS = {"double-integrator": 5, "kinematic-bicycle": 6}  # the paper's section V
+_QP_OPTIONS = {
+    "qrqp": {
+        "print_iter": False,
+        "print_header": False,
+        "print_info": False,
+        "error_on_fail": False,
+    },
+    "qpoases": {"printLevel": "none", "error_on_fail": False, "sparse": True},
+    "osqp": {
+        "osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6},
+        "warm_start_primal": True,
+        "error_on_fail": False,
+    },
+    "proxqp": {"error_on_fail": False},
+    "daqp": {"error_on_fail": False},
+    "highs": {"error_on_fail": False, "highs": {"output_flag": False}},
+}
 
 
 @dataclass(frozen=True)
@@ -35,6 +53,11 @@ class NlpSettings:
     """How the planner solves (defaults: the paper's iteration caps, our tolerances)."""
 
     max_iterations: int | None = None  # SQP iterations in real-time mode (None: 5 DI / 6 bicycle)
+    qp_solver: str = (
+        "qpoases"  # QP solver of the real-time SQP (a CasADi conic plugin; README "planner_nlp")
+    )
+    backup_qp_solvers: tuple[str, ...] = ("daqp",)  # tried in turn when a QP fails
+    sqp_tolerance: float = 1e-6  # real-time SQP stops early below this step (infinity norm)
     ipopt_tolerance: float = 1e-8
     ipopt_max_iterations: int = 300
     accept_violation: float = 1e-2  # largest constraint violation of a real-time plan accepted
@@ -50,7 +73,9 @@ def _interp_rows(rows: np.ndarray, shift: float) -> np.ndarray:
     """Rows (n, m) resampled at index + shift (linear, held at the last row)."""
     n = rows.shape[0]
     index = np.clip(np.arange(n) + shift, 0, n - 1)
-    return np.array([np.interp(index, np.arange(n), rows[:, j]) for j in range(rows.shape[1])]).T.reshape(rows.shape)
+    return np.array(
+        [np.interp(index, np.arange(n), rows[:, j]) for j in range(rows.shape[1])]
+    ).T.reshape(rows.shape)
 
 
 class NlpPlanner:
@@ -81,9 +106,22 @@ class NlpPlanner:
         self.gamma = float(gamma)
         self.name = name or f"{'nlp' if model == 'double-integrator' else 'kinematic'}-{mode}"
         steps = round(self.horizon.horizon / self.horizon.step)
-        pieces, order = (1, self.horizon.fit_order) if self.horizon.reference == "poly" else (self.horizon.spline_pieces, 3)
-        nlp, self.layout, self._cost_terms = build_problem(
-            model, steps, self.horizon.step, self.gamma, self.settings.weights, pieces, order, self.settings.obstacle_slots, self.settings.cg_to_front, self.settings.cg_to_rear
+        pieces, order = (
+            (1, self.horizon.fit_order)
+            if self.horizon.reference == "poly"
+            else (self.horizon.spline_pieces, 3)
+        )
+        nlp, residual, self.layout, self._cost_terms, self._trajectory = build_problem(
+            model,
+            steps,
+            self.horizon.step,
+            self.gamma,
+            self.settings.weights,
+            pieces,
+            order,
+            self.settings.obstacle_slots,
+            self.settings.cg_to_front,
+            self.settings.cg_to_rear,
         )
         self._g = ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])
         self.iterations_cap = self.settings.max_iterations or REALTIME_ITERATIONS[model]
@@ -100,19 +138,11 @@ class NlpPlanner:
             warm_options = {**options, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4}
             self._warm_solver = ca.nlpsol("mpc_warm", "ipopt", nlp, warm_options)
         else:
-            options = {
-                "qpsol": "qrqp",
-                "max_iter": self.iterations_cap,
-                "print_header": False,
-                "print_iteration": False,
-                "print_status": False,
-                "print_time": False,
-                "error_on_fail": False,
-                "convexify_strategy": "regularize",
-                "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
-            }
-            self._solver = ca.nlpsol("mpc", "sqpmethod", nlp, options)
-            self._warm_solver = self._solver
+            solvers = tuple(
+                (name, _QP_OPTIONS.get(name, {"error_on_fail": False}))
+                for name in (self.settings.qp_solver, *self.settings.backup_qp_solvers)
+            )
+            self._sqp = GaussNewtonSqp(nlp["x"], nlp["p"], residual, nlp["g"], solvers)
         self._lbg, self._ubg = self._constraint_bounds()
         self._previous: Plan | None = None
         self._warm: dict | None = None
@@ -121,25 +151,16 @@ class NlpPlanner:
         layout = self.layout
         lower, upper = [], []
         for name, rows in layout.g_blocks:
-            count = rows * layout.steps
-            if name == "dynamics":
-                lower.append(np.zeros(count))
-                upper.append(np.zeros(count))
-            elif name == "envelope" and rows:
-                lo = np.tile([-np.inf, -np.inf, -np.inf], layout.steps)
-                hi = np.tile([1.0, 0.0, 0.0], layout.steps)
-                lower.append(lo)
-                upper.append(hi)
-            elif name != "envelope":
-                lower.append(np.zeros(count))
-                upper.append(np.full(count, np.inf))
+            if name == "envelope":
+                lower.append(np.full(rows * layout.steps, -np.inf))
+                upper.append(np.tile([1.0, 0.0, 0.0][:rows], layout.steps))
+            else:
+                lower.append(np.zeros(rows * layout.steps))
+                upper.append(np.full(rows * layout.steps, np.inf))
         return np.concatenate(lower), np.concatenate(upper)
 
-    def _variable_bounds(self, request: PlanRequest, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _variable_bounds(self, request: PlanRequest) -> tuple[np.ndarray, np.ndarray]:
         layout = self.layout
-        sx_lo = np.full((layout.steps + 1, layout.nx), -np.inf)
-        sx_hi = np.full((layout.steps + 1, layout.nx), np.inf)
-        sx_lo[0] = sx_hi[0] = x0
         u_lo = np.full((layout.steps, layout.nu), -np.inf)
         u_hi = np.full((layout.steps, layout.nu), np.inf)
         a_min, a_max = request.a_min, request.a_max
@@ -147,11 +168,13 @@ class NlpPlanner:
             u_lo[:, DIU.UX], u_hi[:, DIU.UX] = a_min, a_max
         else:
             u_lo[:, KBU.A], u_hi[:, KBU.A] = a_min, a_max
-            u_lo[:, KBU.DELTA], u_hi[:, KBU.DELTA] = -self.settings.max_steer, self.settings.max_steer
-        sl_lo = np.full((layout.steps, len(SLACKS)), -np.inf)
-        sl_lo[:, SLACKS.index("O_tol")] = 0.0
+            u_lo[:, KBU.DELTA], u_hi[:, KBU.DELTA] = (
+                -self.settings.max_steer,
+                self.settings.max_steer,
+            )
+        sl_lo = np.zeros((layout.steps, len(SLACKS)))
         sl_hi = np.full((layout.steps, len(SLACKS)), np.inf)
-        return layout.join_w(sx_lo, u_lo, sl_lo), layout.join_w(sx_hi, u_hi, sl_hi)
+        return layout.join_w(u_lo, sl_lo), layout.join_w(u_hi, sl_hi)
 
     def reset(self) -> None:
         """Forget the previous plan and the warm start."""
@@ -159,52 +182,45 @@ class NlpPlanner:
         self._warm = None
 
     # ------------------------------------------------------------------ initial guesses
-    def _rollout_guess(self, request: PlanRequest, x0: np.ndarray) -> np.ndarray:
-        """A feasible first guess: the model coasting (zero controls) from x0, explicit Euler,
-        with every slack set to the value its constraints require."""
-        layout = self.layout
-        states = np.zeros((layout.steps + 1, layout.nx))
-        states[0] = x0
-        controls = np.zeros((layout.steps, layout.nu))
-        for k in range(layout.steps):
-            if self.model == "double-integrator":
-                f = double_integrator(states[k], controls[k], self.gamma)
-            else:
-                f = kinematic_bicycle(states[k], controls[k], self.settings.cg_to_front, self.settings.cg_to_rear)
-            states[k + 1] = states[k] + request.step * f
-        return layout.join_w(states, controls, self._slacks_for(request, states))
+    def _rollout_guess(self, request: PlanRequest, params: np.ndarray) -> np.ndarray:
+        """A feasible first guess: zero controls (the model coasting from x0) and the obstacle
+        slack its constraints require."""
+        controls = np.zeros((self.layout.steps, self.layout.nu))
+        slacks = np.zeros((self.layout.steps, len(SLACKS)))
+        states = np.asarray(self._trajectory(self.layout.join_w(controls, slacks), params))
+        return self.layout.join_w(controls, self._slacks_for(request, states))
 
     def _slacks_for(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
-        """The smallest slacks that satisfy eq. (14) for the states k = 1..K, (K, 4)."""
-        if self.model == "double-integrator":
-            x, y, sigma, v = states[1:, DI.X], states[1:, DI.Y], states[1:, DI.S], states[1:, DI.VX]
-        else:
-            x, y, sigma, v = states[1:, KB.X], states[1:, KB.Y], states[1:, KB.S], states[1:, KB.V]
-        px, py = request.reference(sigma)
+        """The smallest obstacle slack that satisfies eq. (14d) for the states k = 1..K, (K, 1)."""
+        x, y = (
+            (states[1:, DI.X], states[1:, DI.Y])
+            if self.model == "double-integrator"
+            else (states[1:, KB.X], states[1:, KB.Y])
+        )
         obstacle = np.zeros_like(x)
         for parabola in request.obstacles[: self.settings.obstacle_slots]:
             obstacle = np.maximum(obstacle, parabola(x, y))
-        return np.column_stack([np.abs(request.v_max - v), np.abs(x - px), np.abs(y - py), obstacle])
+        return obstacle[:, None]
 
-    def _shifted_guess(self, request: PlanRequest, x0: np.ndarray) -> dict | None:
-        """The previous solution shifted to the new request's time and s0."""
+    def _shifted_guess(self, request: PlanRequest) -> dict | None:
+        """The previous solution shifted to the new request's time (primal and dual)."""
         warm = self._warm
         if warm is None:
             return None
         shift = (request.time - warm["time"]) / request.step
         if not 0 <= shift < self.layout.steps / 2:
             return None
-        states, controls, slacks = self.layout.split_w(warm["w"])
-        states = _interp_rows(states, shift)
-        s_index = DI.S if self.model == "double-integrator" else KB.S
-        states[:, s_index] -= request.s0 - warm["s0"]
-        states[0] = x0
-        w = self.layout.join_w(states, _interp_rows(controls, shift), _interp_rows(slacks, shift))
-        lam_x_states, lam_x_controls, lam_x_slacks = self.layout.split_w(warm["lam_x"])
-        lam_x = self.layout.join_w(_interp_rows(lam_x_states, shift), _interp_rows(lam_x_controls, shift), _interp_rows(lam_x_slacks, shift))
+        controls, slacks = self.layout.split_w(warm["w"])
+        w = self.layout.join_w(_interp_rows(controls, shift), _interp_rows(slacks, shift))
+        lam_controls, lam_slacks = self.layout.split_w(warm["lam_x"])
+        lam_x = self.layout.join_w(
+            _interp_rows(lam_controls, shift), _interp_rows(lam_slacks, shift)
+        )
         lam_g_blocks, offset = [], 0
         for _, rows in self.layout.g_blocks:
-            block = warm["lam_g"][offset : offset + rows * self.layout.steps].reshape(self.layout.steps, rows) if rows else np.zeros((self.layout.steps, 0))
+            block = warm["lam_g"][offset : offset + rows * self.layout.steps].reshape(
+                self.layout.steps, rows
+            )
             lam_g_blocks.append(_interp_rows(block, shift).ravel() if rows else block.ravel())
             offset += rows * self.layout.steps
         return {"x0": w, "lam_x0": lam_x, "lam_g0": np.concatenate(lam_g_blocks)}
@@ -214,52 +230,169 @@ class NlpPlanner:
         """Solve for ``request``; never raises on a solver failure (see module docstring)."""
         start = time.perf_counter()
         if request.steps != self.layout.steps or abs(request.step - self.horizon.step) > 1e-12:
-            raise ValueError(f"plan request has {request.steps} steps of {request.step} s; {self.name} was built for {self.layout.steps} of {self.horizon.step} s")
+            raise ValueError(
+                f"plan request has {request.steps} steps of {request.step} s; {self.name} was built for {self.layout.steps} of {self.horizon.step} s"
+            )
         if not np.all(np.isfinite(request.state)):
             return self._fail(request, "invalid request", "state is not finite", start)
-        params, dropped = pack_parameters(request, self.layout, self.model, self.settings.obstacle_slots)
-        x0 = params[: self.layout.nx]
-        lbx, ubx = self._variable_bounds(request, x0)
-        guess = self._shifted_guess(request, x0)
-        solver = self._warm_solver if guess else self._solver
-        guess = guess or {"x0": self._rollout_guess(request, x0)}
+        params, dropped = pack_parameters(
+            request, self.layout, self.model, self.settings.obstacle_slots
+        )
+        lbx, ubx = self._variable_bounds(request)
+        guess = self._shifted_guess(request)
         try:
-            solution = solver(p=params, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, **guess)
+            if self.mode == "converged":
+                solver = self._warm_solver if guess else self._solver
+                guess = guess or {"x0": self._rollout_guess(request, params)}
+                solution = solver(p=params, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, **guess)
+                stats = solver.stats()
+                w = np.asarray(solution["x"]).ravel()
+                lam_x, lam_g = (
+                    np.asarray(solution["lam_x"]).ravel(),
+                    np.asarray(solution["lam_g"]).ravel(),
+                )
+                status, iterations = (
+                    str(stats.get("return_status", "unknown")),
+                    int(stats.get("iter_count", 0)),
+                )
+                solved, solver_time = (
+                    bool(stats.get("success", False)),
+                    float(stats.get("t_wall_total", 0.0)),
+                )
+            else:
+                guess = guess or {"x0": self._rollout_guess(request, params)}
+                # Multipliers carry over between the iterations of one solve, not across solves:
+                # interpolated multipliers misled qpOASES' active-set hot start (measured).
+                result = self._sqp.solve(
+                    guess["x0"],
+                    params,
+                    lbx,
+                    ubx,
+                    self._lbg,
+                    self._ubg,
+                    max_iterations=self.iterations_cap,
+                    tolerance=self.settings.sqp_tolerance,
+                )
+                w, lam_x, lam_g = result.w, result.lam_x, result.lam_g
+                status, iterations, solver_time = result.status, result.iterations, result.qp_time_s
+                solved = result.status != "qp_failed"
         except RuntimeError as err:  # CasADi raises on evaluation errors (NaN in a function)
             return self._fail(request, "solver error", str(err).splitlines()[0], start)
-        stats = solver.stats()
-        w = np.asarray(solution["x"]).ravel()
         if not np.all(np.isfinite(w)):
-            return self._fail(request, stats.get("return_status", "nan"), "solver returned non-finite values", start)
-        violation = self._violation(w, params, lbx, ubx)
-        status = str(stats.get("return_status", "unknown"))
-        iterations = int(stats.get("iter_count", 0))
-        solved = bool(stats.get("success", False))
+            return self._fail(request, status, "solver returned non-finite values", start)
         if self.mode == "realtime":
-            solved = violation <= self.settings.accept_violation
+            w = self._project(request, w, params)
+        violation = self._violation(w, params, lbx, ubx)
+        if self.mode == "realtime":
+            solved = solved and violation <= self.settings.accept_violation
         if not solved:
-            return self._fail(request, status, f"solve not accepted: {status}, max violation {violation:.2e}", start, iterations)
-        self._warm = {"w": w, "lam_x": np.asarray(solution["lam_x"]).ravel(), "lam_g": np.asarray(solution["lam_g"]).ravel(), "time": request.time, "s0": request.s0}
+            return self._fail(
+                request,
+                status,
+                f"solve not accepted: {status}, max violation {violation:.2e}",
+                start,
+                iterations,
+            )
+        self._warm = {
+            "w": w,
+            "lam_x": lam_x,
+            "lam_g": lam_g,
+            "time": request.time,
+            "s0": request.s0,
+        }
         terms = {n: float(v) for n, v in self._cost_terms(w=w, p=params).items()}
-        solver_time = float(sum(v for k, v in stats.items() if k.startswith("t_wall_") and k != "t_wall_total" and isinstance(v, float)) or stats.get("t_wall_total", 0.0))
-        message = f"{dropped} obstacles beyond the {self.settings.obstacle_slots} slots were ignored" if dropped else ""
+        message = (
+            f"{dropped} obstacles beyond the {self.settings.obstacle_slots} slots were ignored"
+            if dropped
+            else ""
+        )
         if dropped:
             logger.warning("%s: %s", self.name, message)
-        plan = self._to_plan(request, w, status, iterations, float(solution["f"]), terms, violation, start, stats.get("t_wall_total", solver_time), message)
+        plan = self._to_plan(
+            request,
+            w,
+            params,
+            status,
+            iterations,
+            float(sum(terms.values())),
+            terms,
+            violation,
+            start,
+            solver_time,
+            message,
+        )
         self._previous = plan
         return plan
 
-    def _violation(self, w: np.ndarray, params: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> float:
+    def _project(self, request: PlanRequest, w: np.ndarray, params: np.ndarray) -> np.ndarray:
+        """Controls pulled into the envelope, slacks recomputed (real-time mode).
+
+        Full Gauss-Newton steps on a linearized ellipse can overshoot it by a little; scaling
+        each control toward zero (inside every constraint, since the origin is) restores an
+        exactly feasible plan, whose states single shooting recomputes consistently.
+        """
+        controls, _ = self.layout.split_w(w)
+        controls = controls.copy()
+        env = request.envelope
+        if self.model == "double-integrator":
+            ux = np.clip(controls[:, DIU.UX], request.a_min, request.a_max)
+            uy = controls[:, DIU.UY]
+            u = np.column_stack([ux, uy])
+            ellipse = (ux / env.alpha) ** 2 + (uy / env.beta) ** 2
+            u /= np.sqrt(np.maximum(ellipse, 1.0))[:, None]
+            load = u @ env.polygon_matrix.T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(load > env.polygon_rhs, env.polygon_rhs / load, 1.0)
+            u *= np.min(ratio, axis=1)[:, None]
+            controls[:, DIU.UX], controls[:, DIU.UY] = u[:, 0], u[:, 1]
+        else:
+            controls[:, KBU.A] = np.clip(controls[:, KBU.A], request.a_min, request.a_max)
+            controls[:, KBU.DELTA] = np.clip(
+                controls[:, KBU.DELTA], -self.settings.max_steer, self.settings.max_steer
+            )
+        w = self.layout.join_w(controls, np.zeros((self.layout.steps, len(SLACKS))))
+        states = np.asarray(self._trajectory(w, params))
+        return self.layout.join_w(controls, self._slacks_for(request, states))
+
+    def _violation(
+        self, w: np.ndarray, params: np.ndarray, lbx: np.ndarray, ubx: np.ndarray
+    ) -> float:
         g = np.asarray(self._g(w, params)).ravel()
         over = np.concatenate([self._lbg - g, g - self._ubg, lbx - w, w - ubx])
         return float(np.max(over[np.isfinite(over)], initial=0.0))
 
-    def _to_plan(self, request, w, status, iterations, cost, terms, violation, start, solver_time, message) -> Plan:
-        states, controls, _ = self.layout.split_w(w)
+    def _to_plan(
+        self,
+        request,
+        w,
+        params,
+        status,
+        iterations,
+        cost,
+        terms,
+        violation,
+        start,
+        solver_time,
+        message,
+    ) -> Plan:
+        controls, _ = self.layout.split_w(w)
+        states = np.asarray(self._trajectory(w, params))
         if self.model == "double-integrator":
-            xy, heading, speed, accel, sigma = states[:, [DI.X, DI.Y]], states[:, DI.PSI], states[:, DI.VX], controls[:, DIU.UX], states[:, DI.S]
+            xy, heading, speed, accel, sigma = (
+                states[:, [DI.X, DI.Y]],
+                states[:, DI.PSI],
+                states[:, DI.VX],
+                controls[:, DIU.UX],
+                states[:, DI.S],
+            )
         else:
-            xy, heading, speed, accel, sigma = states[:, [KB.X, KB.Y]], states[:, KB.PSI], states[:, KB.V], controls[:, KBU.A], states[:, KB.S]
+            xy, heading, speed, accel, sigma = (
+                states[:, [KB.X, KB.Y]],
+                states[:, KB.PSI],
+                states[:, KB.V],
+                controls[:, KBU.A],
+                states[:, KB.S],
+            )
         return Plan(
             t=request.time + request.step * np.arange(self.layout.steps + 1),
             xy=xy,
@@ -282,13 +415,21 @@ class NlpPlanner:
             s0=request.s0,
         )
 
-    def _fail(self, request: PlanRequest, status: str, message: str, start: float, iterations: int = 0) -> Plan:
+    def _fail(
+        self, request: PlanRequest, status: str, message: str, start: float, iterations: int = 0
+    ) -> Plan:
         logger.info("%s at t = %.2f s: %s", self.name, request.time, message)
         self._warm = None
         previous = self._previous
         plan = shift_plan(previous, request, status, message) if previous is not None else None
         if plan is None:
-            plan = braking_plan(request, self.settings.fallback_deceleration, self.model, status=status, message=message)
+            plan = braking_plan(
+                request,
+                self.settings.fallback_deceleration,
+                self.model,
+                status=status,
+                message=message,
+            )
         self._previous = plan
         from dataclasses import replace
 

@@ -1,22 +1,28 @@
 """Transcription of the paper's MPC, eqs. (11), (13), (14), into one CasADi NLP.
 
-Decision variables (blocks, stage-major inside each): states x_k, k = 0..K; controls u_k,
-k = 0..K-1; slacks [v_tol, X_tol, Y_tol, O_tol]_k for the states k = 1..K. Constraints,
-per stage k = 0..K-1 (blocks): explicit-Euler dynamics x_{k+1} - x_k - h f(x_k, u_k) = 0
-(eq. 11b); the envelope on u_k (eqs. 11d-11g: ellipse and polygon as inequalities, the
-a_min/a_max and steering bounds as variable bounds); and on the state x_{k+1} the slack
-constraints of eq. (14) written as two linear inequalities per absolute value, plus
-O_tol >= p_o(X, Y) for every obstacle slot (the soft collision constraint). The initial
-state x_0 = x(t0) (eq. 11c) is imposed through equal bounds.
+Single shooting: the decision variables are the controls u_k and the obstacle slacks
+O_tol_k (k = 0..K-1); the states follow from x(t0) (eq. 11c) by the explicit-Euler steps
+of eq. (11b), x_{k+1} = x_k + h f(x_k, u_k), as expressions of the controls, so the
+dynamics hold exactly by construction. This is the condensed form ACADO solves (the
+paper's setup): 3 variables per stage instead of 10. Constraints per stage (blocks): the
+envelope on u_k (eqs. 11d-11g: ellipse and polygon as inequalities, the a_min/a_max and
+steering bounds as variable bounds); O_tol_k >= p_o(X_{k+1}, Y_{k+1}) for every obstacle
+slot, with O_tol >= 0 (the soft collision constraint, eq. 14d).
+
+The slacks v_tol, X_tol, Y_tol of eqs. (14a)-(14c) are eliminated: each enters the cost
+squared and is bounded below by an absolute value only, so at the optimum
+v_tol = |v_max - v_x|, X_tol = |X - p_X(s)|, Y_tol = |Y - p_Y(s)| and the cost terms
+equal w_v (v_max - v_x)^2, w_X (X - p_X(s))^2, w_Y (Y - p_Y(s))^2: the paper's optimum
+with 6 fewer inequalities per stage.
 
 The paper sums the cost over k = 0..K-1, which charges the fixed x_0 and leaves x_K and
 u_{K-1} free; we charge the states k = 1..K, the same number of terms, shifted by one.
 A small weight on the controls (``MpcWeights.control``, default 1e-4) makes the solution
 unique where the tracking cost is flat; set it to 0 for the paper's cost.
 
-Everything that changes between solves is a parameter: x(t0), v_max, a_min(v0),
-a_max(v0), the reference's knots and coefficients, and ``obstacle_slots`` parabolas
-(unused slots hold p = -1, which no slack can feel).
+Everything that changes between solves is a parameter: x(t0), v_max, the envelope, the
+reference's knots and coefficients, and ``obstacle_slots`` parabolas (unused slots hold
+p = -1, which no slack can feel). a_min(v0), a_max(v0) are variable bounds.
 """
 
 from __future__ import annotations
@@ -28,14 +34,14 @@ import casadi as ca
 import numpy as np
 
 from nearlimit.envelope import AccelerationEnvelope
-from nearlimit.models import DIU, KB, KBU, double_integrator, kinematic_bicycle
+from nearlimit.models import DIU, KB, double_integrator, kinematic_bicycle
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.symbolic import enable_casadi_numpy
 
 enable_casadi_numpy()
 
 Model = Literal["double-integrator", "kinematic-bicycle"]
-SLACKS = ("v_tol", "X_tol", "Y_tol", "O_tol")
+SLACKS = ("O_tol",)
 INACTIVE_PARABOLA = (-1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -64,22 +70,21 @@ class Layout:
 
     @property
     def n_w(self) -> int:
-        return (self.steps + 1) * self.nx + self.steps * self.nu + self.steps * len(SLACKS)
+        return self.steps * (self.nu + len(SLACKS))
 
-    def split_w(self, w: np.ndarray):
-        """(states (K+1, nx), controls (K, nu), slacks (K, 4)) from the flat variable vector."""
+    def split_w(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(controls (K, nu), slacks (K, 1)) from the flat variable vector."""
         w = np.asarray(w).ravel()
-        a = (self.steps + 1) * self.nx
-        b = a + self.steps * self.nu
-        return w[:a].reshape(self.steps + 1, self.nx), w[a:b].reshape(self.steps, self.nu), w[b:].reshape(self.steps, len(SLACKS))
+        a = self.steps * self.nu
+        return w[:a].reshape(self.steps, self.nu), w[a:].reshape(self.steps, len(SLACKS))
 
-    def join_w(self, states, controls, slacks) -> np.ndarray:
-        return np.concatenate([np.ravel(states), np.ravel(controls), np.ravel(slacks)])
+    def join_w(self, controls, slacks) -> np.ndarray:
+        return np.concatenate([np.ravel(controls), np.ravel(slacks)])
 
     @property
     def g_blocks(self) -> tuple[tuple[str, int], ...]:
         """(name, rows per stage) of the constraint blocks, in order."""
-        return (("dynamics", self.nx), ("envelope", self.n_env), ("tracking", 6), ("obstacles", self.slots))
+        return (("envelope", self.n_env), ("obstacles", self.slots))
 
 
 def piecewise_eval(sigma, knots, coeffs):
@@ -115,16 +120,14 @@ def build_problem(
     cg_to_front: float = 1.156,
     cg_to_rear: float = 1.423,
 ):
-    """The NLP dictionary {x, p, f, g}, the layout and the named cost terms (CasADi Function)."""
+    """The NLP {x, p, f, g}, the cost's residual vector (f = |residual|^2), the layout, the
+    named cost terms and the state trajectory (K+1, nx) (CasADi Functions of w and p)."""
     nx, nu = (7, 2) if model == "double-integrator" else (5, 2)
     n_env = 3 if model == "double-integrator" else 0
     layout = Layout(steps, nx, nu, pieces, order, slots, n_env)
     w = ca.SX.sym("w", layout.n_w)
-    a = (steps + 1) * nx
-    b = a + steps * nu
-    X = ca.reshape(w[:a], nx, steps + 1).T
-    U = ca.reshape(w[a:b], nu, steps).T
-    SL = ca.reshape(w[b:], len(SLACKS), steps).T
+    U = ca.reshape(w[: steps * nu], nu, steps).T
+    SL = ca.reshape(w[steps * nu :], len(SLACKS), steps).T
 
     # Parameters: x0 (nx), v_max, env (alpha, beta, A (2x2), b (2)), knots, coeffs x, coeffs y, obstacles.
     p_x0 = ca.SX.sym("x0", nx)
@@ -138,48 +141,62 @@ def build_problem(
     cx = ca.reshape(p_cx, order + 1, pieces).T
     cy = ca.reshape(p_cy, order + 1, pieces).T
 
-    g_dyn, g_env, g_track, g_obs = [], [], [], []
-    terms = {"speed": 0, "x": 0, "y": 0, "obstacle": 0, "control": 0}
+    g_env, g_obs = [], []
+    residuals = {"speed": [], "x": [], "y": [], "obstacle": [], "control": []}
+    states = [p_x0]
     for k in range(steps):
-        xk, uk = X[k, :].T, U[k, :].T
+        xk, uk = states[k], U[k, :].T
         if model == "double-integrator":
             f = double_integrator(xk, uk, gamma)
         else:
             f = kinematic_bicycle(xk, uk, cg_to_front, cg_to_rear)
-        g_dyn.append(X[k + 1, :].T - xk - step * f)
+        states.append(xk + step * f)
         if model == "double-integrator":
             alpha, beta = p_env[0], p_env[1]
             A = ca.reshape(p_env[2:6], 2, 2)
             ux, uy = uk[DIU.UX], uk[DIU.UY]
-            g_env.append(ca.vertcat((ux / alpha) ** 2 + (uy / beta) ** 2, A[0, 0] * ux + A[0, 1] * uy - p_env[6], A[1, 0] * ux + A[1, 1] * uy - p_env[7]))
-        x_next = X[k + 1, :].T
+            g_env.append(
+                ca.vertcat(
+                    (ux / alpha) ** 2 + (uy / beta) ** 2,
+                    A[0, 0] * ux + A[0, 1] * uy - p_env[6],
+                    A[1, 0] * ux + A[1, 1] * uy - p_env[7],
+                )
+            )
+        x_next = states[k + 1]
         if model == "double-integrator":
             px, py, psig, pv = x_next[DI.X], x_next[DI.Y], x_next[DI.S], x_next[DI.VX]
         else:
             px, py, psig, pv = x_next[KB.X], x_next[KB.Y], x_next[KB.S], x_next[KB.V]
         ref_x = piecewise_eval(psig, p_knots, cx)
         ref_y = piecewise_eval(psig, p_knots, cy)
-        v_tol, x_tol, y_tol, o_tol = SL[k, 0], SL[k, 1], SL[k, 2], SL[k, 3]
-        g_track.append(ca.vertcat(v_tol - (p_vmax - pv), v_tol + (p_vmax - pv), x_tol - (px - ref_x), x_tol + (px - ref_x), y_tol - (py - ref_y), y_tol + (py - ref_y)))
+        o_tol = SL[k, 0]
         obstacle_rows = []
         for j in range(slots):
             c = p_obs[6 * j : 6 * j + 6]
             value = c[0] + c[1] * px + c[2] * py + c[3] * px * px + c[4] * px * py + c[5] * py * py
             obstacle_rows.append(o_tol - value)
         g_obs.append(ca.vertcat(*obstacle_rows) if obstacle_rows else ca.SX(0, 1))
-        terms["speed"] += weights.speed * v_tol**2
-        terms["x"] += weights.x * x_tol**2
-        terms["y"] += weights.y * y_tol**2
-        terms["obstacle"] += weights.obstacle * o_tol**2
-        terms["control"] += weights.control * ca.sumsqr(uk)
-    cost = terms["speed"] + terms["x"] + terms["y"] + terms["obstacle"] + terms["control"]
-    g = ca.vertcat(*(ca.vertcat(*block) for block in (g_dyn, g_env, g_track, g_obs) if block))
+        residuals["speed"].append(np.sqrt(weights.speed) * (p_vmax - pv))
+        residuals["x"].append(np.sqrt(weights.x) * (px - ref_x))
+        residuals["y"].append(np.sqrt(weights.y) * (py - ref_y))
+        residuals["obstacle"].append(np.sqrt(weights.obstacle) * o_tol)
+        residuals["control"].append(np.sqrt(weights.control) * uk)
+    # The cost is a sum of squares: the Gauss-Newton SQP (planner_nlp.sqp) uses the residuals.
+    residual = ca.vertcat(*(ca.vertcat(*r) for r in residuals.values()))
+    terms = {name: ca.sumsqr(ca.vertcat(*r)) for name, r in residuals.items()}
+    cost = ca.sumsqr(residual)
+    g = ca.vertcat(*(ca.vertcat(*block) for block in (g_env, g_obs) if block))
     nlp = {"x": w, "p": params, "f": cost, "g": g}
-    cost_terms = ca.Function("cost_terms", [w, params], [terms[n] for n in terms], ["w", "p"], list(terms))
-    return nlp, layout, cost_terms
+    cost_terms = ca.Function(
+        "cost_terms", [w, params], [terms[n] for n in terms], ["w", "p"], list(terms)
+    )
+    trajectory = ca.Function("states", [w, params], [ca.horzcat(*states).T], ["w", "p"], ["states"])
+    return nlp, residual, layout, cost_terms, trajectory
 
 
-def pack_parameters(request: PlanRequest, layout: Layout, model: Model, slots: int) -> tuple[np.ndarray, int]:
+def pack_parameters(
+    request: PlanRequest, layout: Layout, model: Model, slots: int
+) -> tuple[np.ndarray, int]:
     """The parameter vector for ``request``; also returns how many obstacles were dropped."""
     x = request.state
     if model == "double-integrator":
@@ -198,6 +215,14 @@ def pack_parameters(request: PlanRequest, layout: Layout, model: Model, slots: i
     dropped = len(request.obstacles) - len(obstacles)
     obs = [o.coefficients for o in obstacles] + [INACTIVE_PARABOLA] * (slots - len(obstacles))
     params = np.concatenate(
-        [x0, [request.v_max], env_vec, knots, request.ref_x.coeffs.ravel(), request.ref_y.coeffs.ravel(), np.ravel(obs) if slots else []]
+        [
+            x0,
+            [request.v_max],
+            env_vec,
+            knots,
+            request.ref_x.coeffs.ravel(),
+            request.ref_y.coeffs.ravel(),
+            np.ravel(obs) if slots else [],
+        ]
     )
     return params, dropped
