@@ -57,3 +57,156 @@ def bench_plant(
         sim_seconds=sim_seconds,
         repeats=repeats,
     )
+
+
+# ---------------------------------------------------------------- planners
+PLANNER_SPECS = {
+    "nlp": ("double-integrator", "realtime"),
+    "nlp-converged": ("double-integrator", "converged"),
+    "kinematic": ("kinematic-bicycle", "realtime"),
+    "kinematic-converged": ("kinematic-bicycle", "converged"),
+}
+REFERENCE_OF = {"nlp": "nlp-converged", "kinematic": "kinematic-converged"}
+
+
+@dataclass(frozen=True)
+class RecordedRequest:
+    """What rebuilds one planning request: scenario, time, double-integrator state, s hint."""
+
+    scenario: str
+    time: float
+    state: tuple[float, ...]
+    s_hint: float
+
+
+def record_requests(per_scenario: int = 120) -> list[RecordedRequest]:
+    """Requests met along the paper's path (with and without obstacles) by the converged
+    double-integrator planner when each plan is followed exactly for 0.1 s (plan stitching),
+    so the set is fixed by the code and the shipped envelope."""
+    from experiments.scenario import load_scenario
+    from nearlimit.envelope import identified_envelope
+    from nearlimit.horizon import prepare_request
+    from nearlimit.obstacles import place_obstacle
+    from nearlimit.planning import DI
+    from planner_nlp import NlpPlanner
+
+    envelope = identified_envelope()
+    recorded = []
+    for name in ("paper-lap", "paper-obstacles"):
+        scenario = load_scenario(name)
+        placed = tuple(place_obstacle(o, scenario.path) for o in scenario.obstacles)
+        planner = NlpPlanner(mode="converged", gamma=envelope.gamma)
+        start = scenario.path.position(0.0)
+        state = np.array(
+            [
+                start[0],
+                start[1],
+                float(scenario.path.heading_at(0.0)),
+                scenario.start_speed,
+                0.0,
+                0.0,
+            ]
+        )
+        t, s_hint = 0.0, 0.0
+        for _ in range(per_scenario):
+            recorded.append(RecordedRequest(name, t, tuple(float(v) for v in state), s_hint))
+            request = prepare_request(
+                state, scenario.path, envelope, scenario.mu, placed, time=t, s_hint=s_hint
+            )
+            plan = planner.plan(request)
+            t, s_hint = t + 0.1, request.s0
+            if plan.states.shape[1] == 7:
+                state = np.array([np.interp(t, plan.t, plan.states[:, i]) for i in range(DI.S)])
+            else:
+                xy, heading, speed, _ = plan.sample(t)
+                state = np.array([xy[0], xy[1], heading, speed, 0.0, 0.0])
+    return recorded
+
+
+def rebuild_requests(recorded: list[RecordedRequest]):
+    """PlanRequests from recorded rows (scenarios loaded once)."""
+    from experiments.scenario import load_scenario
+    from nearlimit.envelope import identified_envelope
+    from nearlimit.horizon import prepare_request
+    from nearlimit.obstacles import place_obstacle
+
+    envelope = identified_envelope()
+    cache = {}
+    requests = []
+    for row in recorded:
+        if row.scenario not in cache:
+            scenario = load_scenario(row.scenario)
+            cache[row.scenario] = (
+                scenario,
+                tuple(place_obstacle(o, scenario.path) for o in scenario.obstacles),
+            )
+        scenario, placed = cache[row.scenario]
+        requests.append(
+            prepare_request(
+                np.array(row.state),
+                scenario.path,
+                envelope,
+                scenario.mu,
+                placed,
+                time=row.time,
+                s_hint=row.s_hint,
+            )
+        )
+    return requests
+
+
+@dataclass(frozen=True)
+class PlannerBench:
+    """One planner over the recorded requests (DESIGN.md "Benchmark report")."""
+
+    median_ms: float  # wall time of plan(), median
+    p95_ms: float
+    iterations_median: float
+    failures: int
+    cost_gap_median: (
+        float  # (J - J_converged) / max(J_converged, 1), same request; NaN for a reference
+    )
+    solver_median_ms: float  # time inside the numerical solver (QPs or IPOPT)
+    requests: int
+
+
+def bench_planners(
+    names=("nlp", "nlp-converged", "kinematic", "kinematic-converged"), recorded=None
+) -> dict[str, PlannerBench]:
+    """Solve the recorded requests in order with each planner (warm starts as in a closed loop)."""
+    from nearlimit.envelope import identified_envelope
+    from planner_nlp import NlpPlanner
+
+    recorded = recorded or record_requests()
+    requests = rebuild_requests(recorded)
+    gamma = identified_envelope().gamma
+    plans = {}
+    for name in dict.fromkeys([*names, *(REFERENCE_OF[n] for n in names if n in REFERENCE_OF)]):
+        model, mode = PLANNER_SPECS[name]
+        planner = NlpPlanner(model=model, mode=mode, gamma=gamma, name=name)
+        out, previous = [], None
+        for request in requests:
+            if previous is not None and (request.time <= previous.time):
+                planner.reset()  # a new scenario starts
+            out.append(planner.plan(request))
+            previous = request
+        plans[name] = out
+    report = {}
+    for name in names:
+        out = plans[name]
+        times = np.array([p.solve_time_s for p in out]) * 1e3
+        gaps = []
+        if name in REFERENCE_OF:
+            for p, ref in zip(out, plans[REFERENCE_OF[name]], strict=True):
+                if p.success and ref.success:
+                    gaps.append((p.cost - ref.cost) / max(ref.cost, 1.0))
+        report[name] = PlannerBench(
+            median_ms=float(np.median(times)),
+            p95_ms=float(np.percentile(times, 95)),
+            iterations_median=float(np.median([p.iterations for p in out])),
+            failures=int(sum(not p.success for p in out)),
+            cost_gap_median=float(np.median(gaps)) if gaps else float("nan"),
+            solver_median_ms=float(np.median([p.solver_time_s for p in out]) * 1e3),
+            requests=len(out),
+        )
+    return report

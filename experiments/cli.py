@@ -20,7 +20,28 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     print(f"  real-time factor   {plant.real_time_factor:8.1f} x   (compiled)")
     print(f"  real-time factor   {plant.real_time_factor_vm:8.1f} x   (CasADi VM, same run)")
     print(f"  per 1 ms step      {plant.step_us:8.2f} us")
-    report = {"plant": asdict(plant), "planners": {}}
+    planners = {}
+    if not args.plant_only:
+        from experiments.bench import bench_planners
+
+        planners = bench_planners()
+        print(
+            f"\nplanners ({next(iter(planners.values())).requests} recorded requests from paper-lap and paper-obstacles)"
+        )
+        print(
+            f"{'planner':<22}{'median ms':>10}{'p95 ms':>9}{'solver ms':>10}{'iters':>7}{'failures':>9}{'cost gap':>10}"
+        )
+        for name, row in planners.items():
+            gap = (
+                "" if row.cost_gap_median != row.cost_gap_median else f"{row.cost_gap_median:10.2%}"
+            )
+            print(
+                f"{name:<22}{row.median_ms:10.2f}{row.p95_ms:9.2f}{row.solver_median_ms:10.2f}{row.iterations_median:7.0f}{row.failures:9d}{gap:>10}"
+            )
+    report = {
+        "plant": asdict(plant),
+        "planners": {name: asdict(row) for name, row in planners.items()},
+    }
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2))
         print(f"wrote {args.json}")
@@ -91,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", metavar="FILE", help="write the benchmark report as JSON")
     bench.add_argument("--sim-seconds", type=float, default=60.0, help="simulated lap length, s")
     bench.add_argument("--repeats", type=int, default=5, help="repeats (the median is reported)")
+    bench.add_argument("--plant-only", action="store_true", help="skip the planner benchmarks")
     bench.set_defaults(func=_cmd_bench)
 
     envelope = sub.add_parser("envelope", help="acceleration envelope of the double integrator")

@@ -120,7 +120,9 @@ class Plan:
     cost_terms: dict = field(default_factory=dict, compare=False)  # name -> value
     iterations: int = 0
     solve_time_s: float = 0.0  # wall time of plan(), s
-    solver_time_s: float = 0.0  # time inside the numerical solver, s
+    solver_time_s: float = (
+        0.0  # s, in the numerical solver: the QPs (real time), the IPOPT call (converged)
+    )
     max_violation: float = float("nan")  # max constraint violation of the returned plan
     fallback: bool = False  # True when this is the previous plan shifted or a braking plan
     message: str = ""

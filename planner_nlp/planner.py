@@ -244,7 +244,9 @@ class NlpPlanner:
             if self.mode == "converged":
                 solver = self._warm_solver if guess else self._solver
                 guess = guess or {"x0": self._rollout_guess(request, params)}
+                call_start = time.perf_counter()
                 solution = solver(p=params, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, **guess)
+                call_time = time.perf_counter() - call_start
                 stats = solver.stats()
                 w = np.asarray(solution["x"]).ravel()
                 lam_x, lam_g = (
@@ -257,7 +259,7 @@ class NlpPlanner:
                 )
                 solved, solver_time = (
                     bool(stats.get("success", False)),
-                    float(stats.get("t_wall_total", 0.0)),
+                    call_time,
                 )
             else:
                 guess = guess or {"x0": self._rollout_guess(request, params)}

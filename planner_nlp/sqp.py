@@ -13,11 +13,29 @@ measured on the paper's path it needed 20 iterations where this needs 5 (README
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence the C-level stdout: qpOASES prints its licence banner when it is created."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with open(os.devnull, "w") as devnull:
+        os.dup2(devnull.fileno(), 1)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 @dataclass(frozen=True)
@@ -53,7 +71,10 @@ class GaussNewtonSqp:
         # The first solver is tried first; the next ones only when a QP fails (qpOASES stops on
         # degenerate QPs, e.g. "TQ factorisation", where DAQP still solves them).
         pattern = {"h": hessian.sparsity(), "a": jac_g.sparsity()}
-        self._qps = [ca.conic(f"qp_{name}", name, pattern, options) for name, options in qp_solvers]
+        with _quiet_stdout():
+            self._qps = [
+                ca.conic(f"qp_{name}", name, pattern, options) for name, options in qp_solvers
+            ]
         self.n_w, self.n_g = w.numel(), g.numel()
 
     def solve(
