@@ -13,6 +13,9 @@ each with the paper's behaviour kept as an option of :class:`HorizonConfig`:
 - ``kappa_source="path"`` takes kappa_max from the reference path itself over [s0, s0 +
   v0 T] (the fits inflate curvature 2-3x where a straight meets a hairpin);
   ``kappa_source="fit"`` evaluates the fitted polynomials as the paper does.
+- ``lateral_limit="envelope"`` bounds v_max by sqrt(beta / kappa) with the envelope's beta
+  (8.2 m/s^2 for our car) rather than the paper's sqrt(mu g / kappa): asked for mu g, the
+  double integrator cannot follow the curve and cuts it by metres (measured in closed loop).
 - ``reference="spline"`` fits a cubic least-squares spline of ``spline_pieces`` equal
   pieces; ``reference="poly"`` fits the paper's single polynomial of ``fit_order`` (5). The
   single quintic misses the paper's path by 0.2 m at 10 m/s and by metres at 30 m/s
@@ -50,6 +53,7 @@ class HorizonConfig:
     spline_pieces: int = 48  # pieces with reference="spline": 2.6 m apart at 30 m/s
     window: Literal["extended", "paper"] = "extended"
     kappa_source: Literal["path", "fit"] = "path"
+    lateral_limit: Literal["envelope", "paper"] = "envelope"  # v_max from beta or from mu g
     min_length: float = 10.0  # m, shortest horizon length (at low speed)
     behind: float = 2.0  # m, extended window: path kept behind s0
     ahead_extra: float = 5.0  # m, extended window: path kept past the predicted end
@@ -94,9 +98,15 @@ def reference_curvature(
     return (dx * ddy - dy * ddx) / np.maximum(dx**2 + dy**2, 1e-12) ** 1.5
 
 
-def speed_bound(v0: float, a_max: float, horizon: float, mu: float, kappa_max: float) -> float:
-    """v_max of Algorithm 1, line 8: min(v0 + a_max(v0) T, sqrt(mu g / kappa)), m/s."""
-    return float(min(v0 + a_max * horizon, np.sqrt(mu * GRAVITY / max(kappa_max, _KAPPA_FLOOR))))
+def speed_bound(
+    v0: float, a_max: float, horizon: float, lateral_accel: float, kappa_max: float
+) -> float:
+    """v_max of Algorithm 1, line 8: min(v0 + a_max(v0) T, sqrt(a_lat / kappa)), m/s.
+
+    The paper takes a_lat = mu g; ``HorizonConfig.lateral_limit="envelope"`` takes the
+    envelope's beta instead, the lateral acceleration the planning model can deliver.
+    """
+    return float(min(v0 + a_max * horizon, np.sqrt(lateral_accel / max(kappa_max, _KAPPA_FLOOR))))
 
 
 def prepare_request(
@@ -152,11 +162,12 @@ def prepare_request(
     else:
         sigma_k = np.linspace(0.0, horizon_length, 200)
         kappa_max = float(np.max(np.abs(reference_curvature(ref_x, ref_y, sigma_k))))
-    v_max = speed_bound(v0, a_max, config.horizon, mu, kappa_max)
+    lateral_accel = env.beta if config.lateral_limit == "envelope" else mu * GRAVITY
+    v_max = speed_bound(v0, a_max, config.horizon, lateral_accel, kappa_max)
 
     sigma_lim = np.linspace(0.0, window[1], config.speed_limit_samples)
     kappa_lim = np.abs(path.curvature_at(s0 + sigma_lim)) * (s0 + sigma_lim <= path.length)
-    speed_limit = np.sqrt(mu * GRAVITY / np.maximum(kappa_lim, _KAPPA_FLOOR))
+    speed_limit = np.sqrt(lateral_accel / np.maximum(kappa_lim, _KAPPA_FLOOR))
 
     lo, hi = s0 - config.obstacle_behind, s0 + window[1] + config.obstacle_ahead_extra
     relevant = sorted((o for o in obstacles if lo <= o.s <= hi), key=lambda o: abs(o.s - s0))

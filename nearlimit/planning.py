@@ -49,12 +49,14 @@ class PlanRequest:
     ref_y: PiecewisePolynomial  # p_Y(sigma), m
     fit_window: tuple[float, float]  # m, [sigma_start, sigma_end] the polynomials were fitted on
     kappa_max: float  # 1/m, max |curvature| over the horizon (source per HorizonConfig)
-    v_max: float  # m/s, min(v0 + a_max(v0) T, sqrt(mu g / kappa_max)), Algorithm 1
+    v_max: (
+        float  # m/s, min(v0 + a_max(v0) T, sqrt(a_lat / kappa_max)), Algorithm 1 (see horizon.py)
+    )
     mu: float  # road friction
     envelope: AccelerationEnvelope  # already scaled to mu
     obstacles: tuple[Parabola, ...]  # relevant obstacles, nearest first
     speed_limit_sigma: np.ndarray  # (m,) m, relative arc lengths of the speed-limit samples
-    speed_limit: np.ndarray  # (m,) m/s, sqrt(mu g / |kappa(s)|) of the path (beyond the paper)
+    speed_limit: np.ndarray  # (m,) m/s, sqrt(a_lat / |kappa(s)|) of the path (beyond the paper)
 
     def __post_init__(self):
         for name in ("state", "speed_limit_sigma", "speed_limit"):

@@ -1,0 +1,217 @@
+"""The closed loop: plant at 1 ms, controller at 100 Hz, replanning every 100 ms.
+
+As the paper (section V) the simulation is paused while the planner solves; the wall time
+of each solve is recorded. Plans are **stitched** by default (DESIGN.md pitfall 1): each
+request starts from the previous plan's state at the current time, and from the measured
+state when they differ by more than ``stitch_position`` m or ``stitch_speed`` m/s;
+``stitching=False`` plans from the measured state as the paper's Algorithm 1 reads.
+
+A run ends at the path's end, at the time limit, when the car leaves the road (lateral
+error above ``max_lateral_error``) or spins (sideslip above ``max_sideslip``). A planner
+failure never stops a run: the planner's fallback plan is used and counted. Observers get
+a :class:`StepRecord` every controller step.
+"""
+
+from __future__ import annotations
+
+import logging
+import time as wallclock
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from nearlimit.envelope import AccelerationEnvelope
+from nearlimit.horizon import HorizonConfig, prepare_request
+from nearlimit.obstacles import CircleObstacle, PlacedObstacle, place_obstacle
+from nearlimit.path import ReferencePath
+from nearlimit.planning import DI, Plan, Planner, PlanRequest
+from sim.controller import ControlOutput, PaperController
+from sim.plant import Plant, PlantOutputs, PlantStateError, S
+from sim.vehicle import VehicleParams
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Closed-loop settings (the paper's rates by default)."""
+
+    control_period: float = 0.01  # s, controller rate 100 Hz
+    replan_period: float = 0.1  # s, the paper's replanning period
+    time_limit: float = 120.0  # s
+    stitching: bool = True
+    stitch_position: float = 1.0  # m
+    stitch_speed: float = 1.5  # m/s
+    max_lateral_error: float = 6.0  # m, beyond this the car has left the road
+    max_sideslip: float = 0.7  # rad, beyond this the car is spinning
+    end_margin: float = 1.0  # m before the path's end that counts as finished
+    horizon: HorizonConfig = field(default_factory=HorizonConfig)
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """What observers receive every controller step."""
+
+    time: float  # s, simulation time at the start of the step
+    state: np.ndarray  # (14,) plant state
+    control: ControlOutput
+    outputs: PlantOutputs
+    s: float  # m, arc length of the closest path point
+    lateral_error: float  # m, signed, against the reference path
+    plan: Plan  # the plan being tracked
+    request: PlanRequest | None  # the request, on steps where a new plan was made
+    new_plan: bool
+    stitched: bool  # the last request started from the previous plan
+
+
+@dataclass
+class Trace:
+    """Per-step arrays of a run (filled by the runner)."""
+
+    rows: list = field(default_factory=list)
+    plans: list = field(default_factory=list)  # (time, s0, Plan)
+
+    COLUMNS = (
+        "t", "x", "y", "psi", "vx", "vy", "yaw_rate", "s", "lateral_error", "steer", "steer_rate",
+        "accel_command", "sideslip", "kappa_fl", "kappa_fr", "kappa_rl", "kappa_rr",
+        "alpha_fl", "alpha_fr", "alpha_rl", "alpha_rr", "fz_fl", "fz_fr", "fz_rl", "fz_rr",
+    )  # fmt: skip
+
+    def array(self) -> np.ndarray:
+        return np.array(self.rows, dtype=float).reshape(-1, len(self.COLUMNS))
+
+    def column(self, name: str) -> np.ndarray:
+        return self.array()[:, self.COLUMNS.index(name)]
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of a closed-loop run."""
+
+    trace: Trace
+    end_reason: str  # finished | time_limit | left_road | spin | plant_error
+    sim_time: float  # s
+    wall_time: float  # s
+    plans: int
+    plan_failures: int
+    stitch_resets: int
+    solve_times: np.ndarray  # (plans,) s
+    path: ReferencePath
+    obstacles: tuple[CircleObstacle, ...]
+
+
+def _measured_di_state(x: np.ndarray) -> np.ndarray:
+    return np.array([x[S.X], x[S.Y], x[S.PSI], x[S.VX], x[S.VY], x[S.YAW_RATE]])
+
+
+def _planned_di_state(plan: Plan, time: float) -> np.ndarray:
+    if plan.model == "double-integrator" and plan.states.shape[1] == len(DI):
+        return np.array([np.interp(time, plan.t, plan.states[:, i]) for i in range(DI.S)])
+    xy, heading, speed, _ = plan.sample(time)
+    return np.array([xy[0], xy[1], heading, speed, 0.0, 0.0])
+
+
+def run_closed_loop(
+    planner: Planner,
+    path: ReferencePath,
+    envelope: AccelerationEnvelope,
+    mu: float = 1.0,
+    start_speed: float = 10.0,
+    obstacles: Sequence[CircleObstacle] = (),
+    vehicle: VehicleParams | None = None,
+    controller=None,
+    config: RunConfig = RunConfig(),
+    observers: Sequence[Callable[[StepRecord], None]] = (),
+    plant: Plant | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> RunResult:
+    """Drive ``planner`` on ``path`` (module docstring). ``progress`` gets the arc length."""
+    vehicle = vehicle or VehicleParams()
+    block = round(config.control_period / 1e-3)
+    plant = plant or Plant(vehicle, mu=mu, block=block)
+    controller = controller or PaperController(vehicle, mu=mu, period=config.control_period)
+    controller.reset()
+    planner.reset()
+    placed: tuple[PlacedObstacle, ...] = tuple(place_obstacle(o, path) for o in obstacles)
+    start_xy = path.position(0.0)
+    state = plant.rolling_state(
+        start_speed, x=float(start_xy[0]), y=float(start_xy[1]), psi=float(path.heading_at(0.0))
+    )
+    trace = Trace()
+    solve_times, failures, resets = [], 0, 0
+    plan: Plan | None = None
+    s_hint = 0.0
+    steps_per_plan = round(config.replan_period / config.control_period)
+    t, step, end_reason = 0.0, 0, "time_limit"
+    wall_start = wallclock.perf_counter()
+    while t < config.time_limit:
+        s, lateral = path.project(state[[S.X, S.Y]], s_hint=s_hint)
+        s, lateral = float(s), float(lateral)
+        s_hint = s
+        sideslip = float(np.arctan2(state[S.VY], max(abs(state[S.VX]), 0.5)))
+        if s >= path.length - config.end_margin:
+            end_reason = "finished"
+            break
+        if abs(lateral) > config.max_lateral_error:
+            end_reason = "left_road"
+            break
+        if abs(sideslip) > config.max_sideslip:
+            end_reason = "spin"
+            break
+        request = None
+        stitched = False
+        if step % steps_per_plan == 0:
+            measured = _measured_di_state(state)
+            start = measured
+            if config.stitching and plan is not None:
+                planned = _planned_di_state(plan, t)
+                if (
+                    np.hypot(*(planned[:2] - measured[:2])) <= config.stitch_position
+                    and abs(planned[DI.VX] - measured[DI.VX]) <= config.stitch_speed
+                ):
+                    start, stitched = planned, True
+                else:
+                    resets += 1
+            request = prepare_request(
+                start, path, envelope, mu, placed, time=t, s_hint=s, config=config.horizon
+            )
+            solve_start = wallclock.perf_counter()
+            plan = planner.plan(request)
+            solve_times.append(wallclock.perf_counter() - solve_start)
+            failures += not plan.success
+        control = controller.step(state, plan, t)
+        outputs = plant.outputs(state, control.inputs)
+        record = StepRecord(
+            t, state, control, outputs, s, lateral, plan, request, request is not None, stitched
+        )
+        for observer in observers:
+            observer(record)
+        trace.rows.append(
+            (t, *state[[S.X, S.Y, S.PSI, S.VX, S.VY, S.YAW_RATE]], s, lateral, control.inputs[-1], control.steer_rate,
+             control.accel_command, sideslip, *outputs.kappa, *outputs.alpha, *outputs.fz)
+        )  # fmt: skip
+        if request is not None:
+            trace.plans.append((t, request.s0, plan))
+        try:
+            state = plant.step(state, control.inputs, block)
+        except PlantStateError as err:
+            logger.warning("plant integration failed at t = %.2f s: %s", t, err)
+            end_reason = "plant_error"
+            break
+        step += 1
+        t = step * config.control_period
+        if progress and step % 50 == 0:
+            progress(s)
+    return RunResult(
+        trace=trace,
+        end_reason=end_reason,
+        sim_time=t,
+        wall_time=wallclock.perf_counter() - wall_start,
+        plans=len(solve_times),
+        plan_failures=failures,
+        stitch_resets=resets,
+        solve_times=np.array(solve_times),
+        path=path,
+        obstacles=tuple(obstacles),
+    )
