@@ -121,7 +121,8 @@ def test_speed_on_a_circle_stays_below_the_friction_limit(planners, radius):
     planner = planners["converged"]
     planner.reset()
     plan = planner.plan(request)
-    assert request.v_max == pytest.approx(min(limit, request.v0 + 3 * request.a_max))
+    # v_max takes the envelope's lateral limit beta (below mu g) by default.
+    assert request.v_max == pytest.approx(min(np.sqrt(ENV.beta * radius), request.v0 + 3 * request.a_max))
     assert plan.speed.max() <= limit + 0.3  # v_tol is a soft bound: small overshoot allowed
 
 
