@@ -103,10 +103,181 @@ def _cmd_envelope_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_one(scenario, planner_name: str, args: argparse.Namespace):
+    """One closed loop with a progress bar; returns (RunResult, RunSummary)."""
+    from tqdm import tqdm
+
+    from experiments.planners import make_planner
+    from nearlimit.envelope import envelope_preset
+    from nearlimit.horizon import HorizonConfig
+    from sim.metrics import summarize
+    from sim.runner import RunConfig, run_closed_loop
+
+    envelope = envelope_preset(args.envelope)
+    horizon = HorizonConfig()
+    planner = make_planner(planner_name, envelope, horizon)
+    config = RunConfig(
+        time_limit=args.time_limit or scenario.duration or 120.0,
+        stitching=not args.no_stitching,
+        horizon=horizon,
+    )
+    with tqdm(
+        total=round(scenario.path.length),
+        unit="m",
+        desc=f"{scenario.name} / {planner_name}",
+        leave=False,
+    ) as bar:
+
+        def progress(s: float) -> None:
+            bar.update(max(round(s) - bar.n, 0))
+
+        result = run_closed_loop(
+            planner,
+            scenario.path,
+            envelope,
+            scenario.mu,
+            scenario.start_speed,
+            scenario.obstacles,
+            config=config,
+            progress=progress,
+        )
+    summary = summarize(
+        result, scenario.name, planner_name, envelope, scenario.mu, scenario.start_speed
+    )
+    return result, summary
+
+
+def _summary_rows(summaries) -> list[str]:
+    header = f"{'planner':<20}{'end':>10}{'lap s':>8}{'/QSS':>7}{'mean v':>8}{'lat RMS':>9}{'lat max':>9}{'clear m':>9}{'coll':>6}{'fail':>6}{'med ms':>8}{'p95 ms':>8}{'slip deg':>9}"
+    rows = [header]
+    for s in summaries:
+        ratio = (
+            f"{s.lap_time_ratio_to_qss:7.2f}"
+            if s.lap_time_ratio_to_qss is not None
+            else f"{'-':>7}"
+        )
+        clear = (
+            f"{s.min_obstacle_clearance_m:9.2f}"
+            if s.min_obstacle_clearance_m is not None
+            else f"{'-':>9}"
+        )
+        rows.append(
+            f"{s.planner:<20}{s.end_reason:>10}{s.sim_time_s:8.1f}{ratio}{s.mean_speed_mps:8.2f}{s.lateral_error_rms_m:9.3f}{s.lateral_error_max_m:9.3f}"
+            f"{clear}{s.collisions:6d}{s.plan_failures:6d}{s.solve_time_ms['median']:8.2f}{s.solve_time_ms['p95']:8.2f}{s.max_sideslip_deg:9.1f}"
+        )
+    return rows
+
+
+def _write_trace(result, path: Path) -> None:
+    import numpy as np
+
+    np.savetxt(
+        path,
+        result.trace.array(),
+        delimiter=",",
+        header=",".join(result.trace.COLUMNS),
+        comments="",
+        fmt="%.6g",
+    )
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from experiments.plots import plot_comparison
+    from experiments.scenario import load_scenario
+    from nearlimit.envelope import envelope_preset
+    from nearlimit.qss import qss_profile
+
+    scenario = load_scenario(args.scenario)
+    result, summary = _run_one(scenario, args.planner, args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
+    _write_trace(result, out / "trace.csv")
+    envelope = envelope_preset(args.envelope).scaled(scenario.mu)
+    figures = plot_comparison(
+        {args.planner: result},
+        qss_profile(scenario.path, envelope, scenario.start_speed),
+        envelope.beta,
+        out,
+    )
+    print("\n".join(_summary_rows([summary])))
+    print(f"wrote {out / 'summary.json'}, {out / 'trace.csv'} and {len(figures)} figures in {out}")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from experiments.plots import plot_comparison
+    from experiments.scenario import load_scenario
+    from nearlimit.envelope import envelope_preset
+    from nearlimit.qss import qss_profile
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results, summaries = {}, []
+    for name in args.planners:
+        result, summary = _run_one(scenario, name, args)
+        results[name] = result
+        summaries.append(summary)
+        (out / f"summary_{name}.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
+        _write_trace(result, out / f"trace_{name}.csv")
+    envelope = envelope_preset(args.envelope).scaled(scenario.mu)
+    qss = qss_profile(scenario.path, envelope, scenario.start_speed)
+    figures = plot_comparison(results, qss, envelope.beta, out)
+    (out / "comparison.json").write_text(
+        json.dumps([s.to_dict() for s in summaries], indent=2) + "\n"
+    )
+    print(f"{scenario.name}: QSS lap {qss.lap_time:.1f} s")
+    print("\n".join(_summary_rows(summaries)))
+    print(
+        f"wrote comparison.json, per-planner summaries and traces, and {len(figures)} figures in {out}"
+    )
+    return 0
+
+
+def _add_run_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "scenario", help="built-in scenario (paper-lap, paper-obstacles) or a TOML file"
+    )
+    parser.add_argument(
+        "--envelope", default="identified", help="acceleration envelope preset: identified or paper"
+    )
+    parser.add_argument(
+        "--time-limit", type=float, default=None, help="s (default: the scenario's, else 120)"
+    )
+    parser.add_argument(
+        "--no-stitching",
+        action="store_true",
+        help="plan from the measured state (the paper's literal Algorithm 1)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="nearlimit", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run one planner in closed loop on a scenario")
+    _add_run_options(run)
+    run.add_argument(
+        "--planner", default="nlp", help="nlp, nlp-converged, kinematic, kinematic-converged"
+    )
+    run.add_argument(
+        "--out", default="out/run", help="directory for summary.json, trace.csv and the figures"
+    )
+    run.set_defaults(func=_cmd_run)
+
+    compare = sub.add_parser(
+        "compare", help="run several planners on one scenario and compare them"
+    )
+    _add_run_options(compare)
+    compare.add_argument(
+        "--planners", nargs="+", default=["nlp", "kinematic", "nlp-converged"], help="planner names"
+    )
+    compare.add_argument(
+        "--out", default="out/compare", help="directory for the table, traces and figures"
+    )
+    compare.set_defaults(func=_cmd_compare)
 
     bench = sub.add_parser("bench", help="benchmark the plant and the planners")
     bench.add_argument("--json", metavar="FILE", help="write the benchmark report as JSON")

@@ -60,14 +60,23 @@ def test_quintic_is_exact_on_a_straight():
 def test_v_max_follows_algorithm_1_on_a_circle(radius, speed, mu):
     path = ReferencePath.from_segments([Arc(radius, 2.5)])
     s0 = 0.2 * path.length
-    paper = prepare_request(_state_on_path(path, s0, speed), path, ENVELOPE, mu, s_hint=s0, config=HorizonConfig(lateral_limit="paper"))
+    paper = prepare_request(
+        _state_on_path(path, s0, speed),
+        path,
+        ENVELOPE,
+        mu,
+        s_hint=s0,
+        config=HorizonConfig(lateral_limit="paper"),
+    )
     envelope = ENVELOPE.scaled(mu)
     expected = min(speed + envelope.a_max(speed) * 3.0, np.sqrt(mu * GRAVITY * radius))
     assert paper.kappa_max == pytest.approx(1 / radius, rel=1e-6)
     assert paper.v_max == pytest.approx(expected, rel=1e-6)
     # The default bounds the lateral acceleration by the envelope's beta instead of mu g.
     request = prepare_request(_state_on_path(path, s0, speed), path, ENVELOPE, mu, s_hint=s0)
-    assert request.v_max == pytest.approx(min(speed + envelope.a_max(speed) * 3.0, np.sqrt(envelope.beta * radius)), rel=1e-6)
+    assert request.v_max == pytest.approx(
+        min(speed + envelope.a_max(speed) * 3.0, np.sqrt(envelope.beta * radius)), rel=1e-6
+    )
     assert request.a_max == pytest.approx(mu * (4.3 - 0.009 * speed))
 
 

@@ -122,7 +122,9 @@ def test_speed_on_a_circle_stays_below_the_friction_limit(planners, radius):
     planner.reset()
     plan = planner.plan(request)
     # v_max takes the envelope's lateral limit beta (below mu g) by default.
-    assert request.v_max == pytest.approx(min(np.sqrt(ENV.beta * radius), request.v0 + 3 * request.a_max))
+    assert request.v_max == pytest.approx(
+        min(np.sqrt(ENV.beta * radius), request.v0 + 3 * request.a_max)
+    )
     assert plan.speed.max() <= limit + 0.3  # v_tol is a soft bound: small overshoot allowed
 
 

@@ -1,0 +1,38 @@
+"""Planners by name, as the command line and the experiments know them (DESIGN.md)."""
+
+from __future__ import annotations
+
+from nearlimit.envelope import AccelerationEnvelope
+from nearlimit.horizon import HorizonConfig
+from nearlimit.planning import Planner
+
+AVAILABLE = {
+    "nlp": ("double-integrator", "realtime"),
+    "nlp-converged": ("double-integrator", "converged"),
+    "kinematic": ("kinematic-bicycle", "realtime"),
+    "kinematic-converged": ("kinematic-bicycle", "converged"),
+}
+NOT_YET = {
+    "scp": "the sequential-convex planner (planner_convex) is not built yet",
+    "qss-tracker": "the QSS-tracker baseline is not built yet",
+}
+
+
+class UnknownPlannerError(ValueError):
+    """A planner name the command line does not know."""
+
+
+def make_planner(
+    name: str, envelope: AccelerationEnvelope, horizon: HorizonConfig | None = None
+) -> Planner:
+    """A planner by its command-line name."""
+    if name in NOT_YET:
+        raise UnknownPlannerError(
+            f"planner {name!r}: {NOT_YET[name]}; available: {', '.join(AVAILABLE)}"
+        )
+    if name not in AVAILABLE:
+        raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
+    from planner_nlp import NlpPlanner
+
+    model, mode = AVAILABLE[name]
+    return NlpPlanner(model=model, mode=mode, gamma=envelope.gamma, horizon=horizon, name=name)

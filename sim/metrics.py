@@ -1,0 +1,112 @@
+"""The run summary of DESIGN.md ("Run summary"), computed from a closed-loop trace."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from nearlimit.envelope import AccelerationEnvelope
+from nearlimit.obstacles import footprint_clearance
+from nearlimit.qss import qss_profile
+from sim.runner import RunResult
+from sim.vehicle import VehicleParams
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """DESIGN.md's run summary (summary.json), plus max sideslip and stitch resets."""
+
+    scenario: str
+    planner: str
+    finished: bool
+    end_reason: str
+    sim_time_s: float
+    distance_m: float
+    mean_speed_mps: float
+    max_speed_mps: float
+    lateral_error_rms_m: float
+    lateral_error_max_m: float
+    min_obstacle_clearance_m: float | None  # footprint to circle, negative = collision
+    collisions: int  # obstacles the footprint touched
+    plans: int
+    plan_failures: int
+    solve_time_ms: dict  # median, p95, max
+    wall_time_s: float
+    qss_lap_time_s: float
+    lap_time_ratio_to_qss: float | None  # None when the lap did not finish
+    max_sideslip_deg: float
+    stitch_resets: int
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def obstacle_clearances(result: RunResult, vehicle: VehicleParams) -> np.ndarray:
+    """(steps, obstacles) distance from the car's footprint to each obstacle circle, m."""
+    trace = result.trace.array()
+    if not result.obstacles or len(trace) == 0:
+        return np.zeros((len(trace), 0))
+    t, xy, psi = trace[:, 0], trace[:, 1:3], trace[:, 3]
+    columns = [
+        footprint_clearance(
+            xy,
+            psi,
+            vehicle.length / 2,
+            vehicle.width / 2,
+            np.column_stack([o.x + o.vx * t, o.y + o.vy * t]),
+            o.radius,
+        )
+        for o in result.obstacles
+    ]
+    return np.column_stack(columns)
+
+
+def summarize(
+    result: RunResult,
+    scenario: str,
+    planner: str,
+    envelope: AccelerationEnvelope,
+    mu: float,
+    start_speed: float,
+    vehicle: VehicleParams | None = None,
+) -> RunSummary:
+    """Summary of a run; the QSS lap uses ``envelope`` scaled to ``mu``."""
+    vehicle = vehicle or VehicleParams()
+    trace = result.trace
+    lateral = trace.column("lateral_error")
+    speed = np.hypot(trace.column("vx"), trace.column("vy"))
+    xy = np.column_stack([trace.column("x"), trace.column("y")])
+    distance = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
+    clearances = obstacle_clearances(result, vehicle)
+    qss = qss_profile(result.path, envelope.scaled(mu), start_speed)
+    finished = result.end_reason == "finished"
+    times = result.solve_times * 1e3 if result.plans else np.zeros(1)
+    return RunSummary(
+        scenario=scenario,
+        planner=planner,
+        finished=finished,
+        end_reason=result.end_reason,
+        sim_time_s=float(result.sim_time),
+        distance_m=distance,
+        mean_speed_mps=distance / result.sim_time if result.sim_time > 0 else 0.0,
+        max_speed_mps=float(speed.max()) if len(speed) else 0.0,
+        lateral_error_rms_m=float(np.sqrt(np.mean(lateral**2))) if len(lateral) else 0.0,
+        lateral_error_max_m=float(np.abs(lateral).max()) if len(lateral) else 0.0,
+        min_obstacle_clearance_m=float(clearances.min()) if clearances.size else None,
+        collisions=int(np.sum(np.any(clearances < 0, axis=0))) if clearances.size else 0,
+        plans=result.plans,
+        plan_failures=result.plan_failures,
+        solve_time_ms={
+            "median": float(np.median(times)),
+            "p95": float(np.percentile(times, 95)),
+            "max": float(times.max()),
+        },
+        wall_time_s=float(result.wall_time),
+        qss_lap_time_s=qss.lap_time,
+        lap_time_ratio_to_qss=float(result.sim_time / qss.lap_time) if finished else None,
+        max_sideslip_deg=float(np.degrees(np.abs(trace.column("sideslip")).max()))
+        if len(lateral)
+        else 0.0,
+        stitch_resets=result.stitch_resets,
+    )
