@@ -319,7 +319,15 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
-    return int(args.func(args) or 0)
+    from experiments.planners import UnknownPlannerError
+    from experiments.scenario import ScenarioError
+    from nearlimit.envelope import EnvelopeError
+
+    try:
+        return int(args.func(args) or 0)
+    except (ScenarioError, UnknownPlannerError, EnvelopeError) as err:
+        print(f"nearlimit: {err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -185,6 +185,7 @@ def prepare_request(
         mu=float(mu),
         envelope=env,
         obstacles=tuple(o.parabola for o in relevant),
+        obstacle_sigma=tuple(float(o.s - s0) for o in relevant),
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
     )

@@ -22,7 +22,14 @@ from nearlimit.fallback import braking_plan, shift_plan
 from nearlimit.horizon import HorizonConfig
 from nearlimit.models import DIU, KB, KBU
 from nearlimit.planning import DI, Plan, PlanRequest
-from planner_nlp.problem import SLACKS, Model, MpcWeights, build_problem, pack_parameters
+from planner_nlp.problem import (
+    SLACKS,
+    Model,
+    MpcWeights,
+    build_problem,
+    obstacle_mask,
+    pack_parameters,
+)
 from planner_nlp.sqp import GaussNewtonSqp
 
 logger = logging.getLogger(__name__)
@@ -62,6 +69,7 @@ class NlpSettings:
     ipopt_max_iterations: int = 300
     accept_violation: float = 1e-2  # largest constraint violation of a real-time plan accepted
     obstacle_slots: int = 4
+    obstacle_window: float = 15.0  # m, a stage sees obstacles within this arc length of it
     max_steer: float = 0.6  # rad, bicycle steering bound (sim.vehicle.VehicleParams.max_steer)
     cg_to_front: float = 1.156  # m, l_f (bicycle)
     cg_to_rear: float = 1.423  # m, l_r (bicycle)
@@ -239,11 +247,23 @@ class NlpPlanner:
             request, self.layout, self.model, self.settings.obstacle_slots
         )
         lbx, ubx = self._variable_bounds(request)
-        guess = self._shifted_guess(request)
+        shifted = self._shifted_guess(request)
+        guess = shifted or {"x0": self._rollout_guess(request, params)}
+        if request.obstacles:
+            sigma = np.asarray(self._trajectory(guess["x0"], params))[
+                :, DI.S if self.model == "double-integrator" else KB.S
+            ]
+            mask = obstacle_mask(
+                request, sigma, self.settings.obstacle_slots, self.settings.obstacle_window
+            )
+            params, _ = pack_parameters(
+                request, self.layout, self.model, self.settings.obstacle_slots, mask
+            )
+            if shifted is None:
+                guess = {"x0": self._rollout_guess(request, params)}
         try:
             if self.mode == "converged":
-                solver = self._warm_solver if guess else self._solver
-                guess = guess or {"x0": self._rollout_guess(request, params)}
+                solver = self._warm_solver if shifted else self._solver
                 call_start = time.perf_counter()
                 solution = solver(p=params, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, **guess)
                 call_time = time.perf_counter() - call_start
@@ -262,7 +282,6 @@ class NlpPlanner:
                     call_time,
                 )
             else:
-                guess = guess or {"x0": self._rollout_guess(request, params)}
                 # Multipliers carry over between the iterations of one solve, not across solves:
                 # interpolated multipliers misled qpOASES' active-set hot start (measured).
                 result = self._sqp.solve(

@@ -137,7 +137,8 @@ def build_problem(
     p_cx = ca.SX.sym("cx", pieces * (order + 1))
     p_cy = ca.SX.sym("cy", pieces * (order + 1))
     p_obs = ca.SX.sym("obs", slots * 6)
-    params = ca.vertcat(p_x0, p_vmax, p_env, p_knots, p_cx, p_cy, p_obs)
+    p_mask = ca.SX.sym("mask", steps * slots)  # 1 where stage k sees obstacle slot j
+    params = ca.vertcat(p_x0, p_vmax, p_env, p_knots, p_cx, p_cy, p_obs, p_mask)
     cx = ca.reshape(p_cx, order + 1, pieces).T
     cy = ca.reshape(p_cy, order + 1, pieces).T
 
@@ -174,7 +175,7 @@ def build_problem(
         for j in range(slots):
             c = p_obs[6 * j : 6 * j + 6]
             value = c[0] + c[1] * px + c[2] * py + c[3] * px * px + c[4] * px * py + c[5] * py * py
-            obstacle_rows.append(o_tol - value)
+            obstacle_rows.append(o_tol - p_mask[k * slots + j] * value)
         g_obs.append(ca.vertcat(*obstacle_rows) if obstacle_rows else ca.SX(0, 1))
         residuals["speed"].append(np.sqrt(weights.speed) * (p_vmax - pv))
         residuals["x"].append(np.sqrt(weights.x) * (px - ref_x))
@@ -194,10 +195,27 @@ def build_problem(
     return nlp, residual, layout, cost_terms, trajectory
 
 
+def obstacle_mask(request: PlanRequest, sigma: np.ndarray, slots: int, window: float) -> np.ndarray:
+    """(K, slots) 1 where the predicted sigma of state k + 1 is within ``window`` m of the
+    obstacle's sigma, else 0 (and 0 for unused slots).
+
+    The bounding parabolas are unbounded: around a curve, an obstacle's parabola covers the
+    inside of the curve and the straight that leads into it, so applied to every stage it
+    blocks the road far from the obstacle (measured on paper-obstacles: every planner left
+    the road 40 m before the first half circle). Each stage sees only the obstacles near its
+    predicted position along the path (the paper's "different parabola for each time step").
+    """
+    mask = np.zeros((len(sigma) - 1, slots))
+    for j, obstacle_sigma in enumerate(request.obstacle_sigma[:slots]):
+        mask[:, j] = np.abs(sigma[1:] - obstacle_sigma) <= window
+    return mask
+
+
 def pack_parameters(
-    request: PlanRequest, layout: Layout, model: Model, slots: int
+    request: PlanRequest, layout: Layout, model: Model, slots: int, mask: np.ndarray | None = None
 ) -> tuple[np.ndarray, int]:
-    """The parameter vector for ``request``; also returns how many obstacles were dropped."""
+    """The parameter vector for ``request``; also returns how many obstacles were dropped.
+    ``mask`` (K, slots) is :func:`obstacle_mask` (default: every stage sees every obstacle)."""
     x = request.state
     if model == "double-integrator":
         x0 = np.concatenate([x, [0.0]])
@@ -223,6 +241,7 @@ def pack_parameters(
             request.ref_x.coeffs.ravel(),
             request.ref_y.coeffs.ravel(),
             np.ravel(obs) if slots else [],
+            (np.ones((layout.steps, slots)) if mask is None else mask).ravel(),
         ]
     )
     return params, dropped

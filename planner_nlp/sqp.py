@@ -26,7 +26,8 @@ import numpy as np
 
 @contextlib.contextmanager
 def _quiet_stdout() -> Iterator[None]:
-    """Silence the C-level stdout: qpOASES prints its licence banner when it is created."""
+    """Silence C-level stdout: qpOASES prints its licence banner when created and an error
+    cascade on a failed QP, whatever its printLevel. A failed QP is reported in the result."""
     sys.stdout.flush()
     saved = os.dup(1)
     with open(os.devnull, "w") as devnull:
@@ -102,18 +103,19 @@ class GaussNewtonSqp:
             g = np.asarray(g).ravel()
             start = time.perf_counter()
             for qp in self._qps:
-                sol = qp(
-                    h=h,
-                    g=grad,
-                    a=a,
-                    lbx=lbx - w,
-                    ubx=ubx - w,
-                    lba=lbg - g,
-                    uba=ubg - g,
-                    x0=np.zeros(self.n_w),
-                    lam_x0=lam_x,
-                    lam_a0=lam_g,
-                )
+                with _quiet_stdout():
+                    sol = qp(
+                        h=h,
+                        g=grad,
+                        a=a,
+                        lbx=lbx - w,
+                        ubx=ubx - w,
+                        lba=lbg - g,
+                        uba=ubg - g,
+                        x0=np.zeros(self.n_w),
+                        lam_x0=lam_x,
+                        lam_a0=lam_g,
+                    )
                 solved = bool(qp.stats().get("success", False))
                 if solved:
                     break

@@ -1,0 +1,159 @@
+"""Low-level control, the QSS limit and short closed loops through the command line."""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from experiments.cli import main
+from experiments.scenario import load_scenario
+from nearlimit.envelope import AccelerationEnvelope, identified_envelope
+from nearlimit.fallback import braking_plan
+from nearlimit.path import Arc, ReferencePath, Straight
+from nearlimit.planning import Plan
+from nearlimit.qss import qss_profile
+from sim.controller import PaperController
+from sim.metrics import summarize
+from sim.plant import Plant, S
+from sim.runner import RunConfig, run_closed_loop
+from sim.vehicle import VehicleParams
+
+ENV = identified_envelope()
+SUMMARY_FIELDS = {
+    "scenario", "planner", "finished", "sim_time_s", "distance_m", "mean_speed_mps", "max_speed_mps",
+    "lateral_error_rms_m", "lateral_error_max_m", "min_obstacle_clearance_m", "collisions", "plans",
+    "plan_failures", "solve_time_ms", "wall_time_s", "qss_lap_time_s", "lap_time_ratio_to_qss", "end_reason",
+}  # fmt: skip
+
+CURVE = """
+name = "short-curve"
+start_speed = 10.0
+[[segment]]
+kind = "straight"
+length = 20.0
+[[segment]]
+kind = "arc"
+radius = 20.0
+angle_deg = 90.0
+[[segment]]
+kind = "straight"
+length = 40.0
+"""
+OBSTACLE = """
+name = "short-obstacle"
+start_speed = 10.0
+[[segment]]
+kind = "straight"
+length = 140.0
+[[obstacle]]
+s = 60.0
+offset = 0.0
+radius = 0.8
+"""
+
+
+def _straight_plan(speed: float, y: float, t0: float, duration: float = 30.0) -> Plan:
+    t = np.linspace(t0, t0 + duration, 151)
+    x = speed * (t - t0)
+    return Plan(
+        t=t, xy=np.column_stack([x, np.full_like(x, y)]), heading=np.zeros_like(t), speed=np.full_like(t, speed),
+        accel=np.zeros(150), sigma=x, states=np.zeros((151, 0)), controls=np.zeros((150, 0)),
+        model="path", success=True, status="test",
+    )  # fmt: skip
+
+
+def test_controller_tracks_a_constant_speed_straight_and_limits_steering_rate():
+    vehicle = VehicleParams()
+    plant = Plant(vehicle)
+    controller = PaperController(vehicle)
+    plan = _straight_plan(15.0, 1.0, 0.0)  # 1 m to the left of the car's start
+    state = plant.rolling_state(14.0)
+    steers = []
+    for k in range(1500):
+        out = controller.step(state, plan, k * 0.01)
+        steers.append(out.inputs[-1])
+        state = plant.step(state, out.inputs, 10)
+    assert state[S.Y] == pytest.approx(1.0, abs=0.05)
+    assert state[S.VX] == pytest.approx(15.0, abs=0.1)
+    assert np.max(np.abs(np.diff(steers))) <= vehicle.max_steer_rate * 0.01 + 1e-12
+    assert np.max(np.abs(steers)) <= vehicle.max_steer
+
+
+def test_qss_reaches_sqrt_beta_r_in_a_circle_and_accelerates_as_the_closed_form():
+    env = AccelerationEnvelope(
+        alpha=9.0,
+        beta=8.0,
+        polygon_a=((2.0, 1.0), (2.0, -1.0)),
+        polygon_b=(50.0, 50.0),
+        a_min_coeffs=(-8.0,),
+        a_max_coeffs=(3.0,),
+        gamma=0.2,
+    )
+    path = ReferencePath.from_segments([Straight(100.0), Arc(30.0, np.pi), Straight(10.0)])
+    profile = qss_profile(path, env, start_speed=5.0, spacing=0.1)
+    assert profile.speed_at(100.0 + 30.0 * np.pi / 2) == pytest.approx(
+        np.sqrt(8.0 * 30.0), rel=1e-6
+    )
+    # Until braking starts, v^2 = v0^2 + 2 a_max s on the straight.
+    v_circle = np.sqrt(8.0 * 30.0)
+    braking_start = 100.0 - (25.0 + 2 * 3.0 * 100.0 - v_circle**2) / (2 * (3.0 + 8.0))
+    s = np.linspace(1.0, braking_start - 1.0, 20)
+    assert profile.speed_at(s) == pytest.approx(np.sqrt(25.0 + 6.0 * s), rel=1e-3)
+    assert profile.speed_at(99.9) == pytest.approx(v_circle, rel=1e-2)
+
+
+@pytest.mark.parametrize("planner", ["nlp", "kinematic", "nlp-converged"])
+def test_short_closed_loop_finishes_with_every_summary_field(tmp_path, planner):
+    scenario = tmp_path / "curve.toml"
+    scenario.write_text(CURVE)
+    out = tmp_path / planner
+    assert main(["run", str(scenario), "--planner", planner, "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) >= SUMMARY_FIELDS
+    assert summary["finished"] and summary["end_reason"] == "finished"
+    assert summary["lateral_error_rms_m"] < 0.4 and summary["lateral_error_max_m"] < 1.0
+    assert 1.0 <= summary["lap_time_ratio_to_qss"] < 1.3
+    assert summary["min_obstacle_clearance_m"] is None
+    assert (out / "trace.csv").exists() and (out / "trajectories.png").exists()
+
+
+def test_obstacle_on_the_path_is_passed_with_clearance(tmp_path):
+    scenario = tmp_path / "obstacle.toml"
+    scenario.write_text(OBSTACLE)
+    out = tmp_path / "run"
+    assert main(["run", str(scenario), "--planner", "nlp", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["finished"]
+    assert summary["min_obstacle_clearance_m"] > 0 and summary["collisions"] == 0
+
+
+class AlwaysFails:
+    """A planner whose every solve fails: the closed loop must carry on with fallbacks."""
+
+    name = "always-fails"
+
+    def reset(self) -> None:
+        pass
+
+    def plan(self, request):
+        return replace(braking_plan(request, 3.0, "path", message="test failure"), solve_time_s=0.0)
+
+
+def test_a_planner_that_always_fails_still_yields_a_complete_run(tmp_path):
+    scenario = tmp_path / "curve.toml"
+    scenario.write_text(CURVE)
+    sc = load_scenario(scenario)
+    result = run_closed_loop(
+        AlwaysFails(), sc.path, ENV, sc.mu, sc.start_speed, config=RunConfig(time_limit=8.0)
+    )
+    summary = summarize(result, sc.name, "always-fails", ENV, sc.mu, sc.start_speed)
+    assert summary.plans > 10 and summary.plan_failures == summary.plans
+    assert summary.end_reason in {"time_limit", "finished", "left_road"}
+
+
+def test_unknown_planner_and_bad_scenario_are_clear_errors(tmp_path, capsys):
+    assert main(["run", "paper-lap", "--planner", "nope", "--out", str(tmp_path)]) == 2
+    assert "unknown planner 'nope'" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "missing.toml"), "--out", str(tmp_path)]) == 2
+    assert "no such scenario file" in capsys.readouterr().err
