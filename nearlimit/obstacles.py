@@ -108,7 +108,15 @@ def bounding_parabola(
     half_x, half_y = grown_half_sizes(radius, margins)
     eta_v = half_y + margins.vertex_clearance
     a = margins.vertex_clearance / half_x**2
-    ox, oy = float(centre[0]), float(centre[1])
+    return _parabola(
+        (float(centre[0]), float(centre[1])), float(axis_heading), side, float(eta_v), float(a)
+    )
+
+
+def _parabola(
+    centre: tuple[float, float], axis_heading: float, side: int, eta_v: float, a: float
+) -> Parabola:
+    ox, oy = centre
     tx, ty = np.cos(axis_heading), np.sin(axis_heading)
     nx, ny = -ty, tx
     # p = eta_v - side (nx dX + ny dY) - a (tx dX + ty dY)^2 with dX = X - ox, dY = Y - oy.
@@ -119,7 +127,24 @@ def bounding_parabola(
     c1 = lin_x - 2 * q_xx * ox - q_xy * oy
     c2 = lin_y - 2 * q_yy * oy - q_xy * ox
     coefficients = tuple(float(v) for v in (c0, c1, c2, q_xx, q_xy, q_yy))
-    return Parabola(coefficients, (ox, oy), float(axis_heading), side, float(eta_v), float(a))
+    return Parabola(coefficients, centre, axis_heading, side, eta_v, a)
+
+
+def turned(parabola: Parabola, axis_heading: float) -> Parabola:
+    """The same parabola (vertex offset, width, side) with its axis turned to ``axis_heading``.
+
+    The containment guarantee of the module docstring holds for any axis, for a car heading
+    within the tolerance of that axis. Around a tight curve the planner gives each stage the
+    parabola whose axis is the path's tangent at that stage: the road there looks straight
+    to the obstacle, instead of running into the obstacle's unbounded region.
+    """
+    return _parabola(
+        parabola.centre,
+        float(axis_heading),
+        parabola.side,
+        parabola.vertex_offset,
+        parabola.width_coefficient,
+    )
 
 
 def passing_side(lateral_offset: float, curvature: float) -> int:

@@ -27,7 +27,6 @@ from planner_nlp.problem import (
     Model,
     MpcWeights,
     build_problem,
-    obstacle_mask,
     pack_parameters,
 )
 from planner_nlp.sqp import GaussNewtonSqp
@@ -194,21 +193,17 @@ class NlpPlanner:
         """A feasible first guess: zero controls (the model coasting from x0) and the obstacle
         slack its constraints require."""
         controls = np.zeros((self.layout.steps, self.layout.nu))
-        slacks = np.zeros((self.layout.steps, len(SLACKS)))
-        states = np.asarray(self._trajectory(self.layout.join_w(controls, slacks), params))
-        return self.layout.join_w(controls, self._slacks_for(request, states))
+        return self.layout.join_w(controls, self._slacks_for(controls, params))
 
-    def _slacks_for(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
-        """The smallest obstacle slack that satisfies eq. (14d) for the states k = 1..K, (K, 1)."""
-        x, y = (
-            (states[1:, DI.X], states[1:, DI.Y])
-            if self.model == "double-integrator"
-            else (states[1:, KB.X], states[1:, KB.Y])
-        )
-        obstacle = np.zeros_like(x)
-        for parabola in request.obstacles[: self.settings.obstacle_slots]:
-            obstacle = np.maximum(obstacle, parabola(x, y))
-        return obstacle[:, None]
+    def _slacks_for(self, controls: np.ndarray, params: np.ndarray) -> np.ndarray:
+        """The smallest obstacle slacks that satisfy eq. (14d) for these controls, (K, 1):
+        the obstacle rows of g at zero slack are -mask p_o, per stage and slot."""
+        layout = self.layout
+        g = np.asarray(
+            self._g(layout.join_w(controls, np.zeros((layout.steps, len(SLACKS)))), params)
+        ).ravel()
+        rows = g[layout.steps * layout.n_env :].reshape(layout.steps, layout.slots)
+        return np.maximum(np.max(-rows, axis=1, initial=0.0), 0.0)[:, None]
 
     def _shifted_guess(self, request: PlanRequest) -> dict | None:
         """The previous solution shifted to the new request's time (primal and dual)."""
@@ -253,11 +248,13 @@ class NlpPlanner:
             sigma = np.asarray(self._trajectory(guess["x0"], params))[
                 :, DI.S if self.model == "double-integrator" else KB.S
             ]
-            mask = obstacle_mask(
-                request, sigma, self.settings.obstacle_slots, self.settings.obstacle_window
-            )
             params, _ = pack_parameters(
-                request, self.layout, self.model, self.settings.obstacle_slots, mask
+                request,
+                self.layout,
+                self.model,
+                self.settings.obstacle_slots,
+                sigma,
+                self.settings.obstacle_window,
             )
             if shifted is None:
                 guess = {"x0": self._rollout_guess(request, params)}
@@ -346,7 +343,7 @@ class NlpPlanner:
         return plan
 
     def _project(self, request: PlanRequest, w: np.ndarray, params: np.ndarray) -> np.ndarray:
-        """Controls pulled into the envelope, slacks recomputed (real-time mode).
+        """Controls pulled into the envelope, obstacle slacks recomputed (real-time mode).
 
         Full Gauss-Newton steps on a linearized ellipse can overshoot it by a little; scaling
         each control toward zero (inside every constraint, since the origin is) restores an
@@ -371,9 +368,7 @@ class NlpPlanner:
             controls[:, KBU.DELTA] = np.clip(
                 controls[:, KBU.DELTA], -self.settings.max_steer, self.settings.max_steer
             )
-        w = self.layout.join_w(controls, np.zeros((self.layout.steps, len(SLACKS))))
-        states = np.asarray(self._trajectory(w, params))
-        return self.layout.join_w(controls, self._slacks_for(request, states))
+        return self.layout.join_w(controls, self._slacks_for(controls, params))
 
     def _violation(
         self, w: np.ndarray, params: np.ndarray, lbx: np.ndarray, ubx: np.ndarray

@@ -35,6 +35,7 @@ import numpy as np
 
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.models import DIU, KB, double_integrator, kinematic_bicycle
+from nearlimit.obstacles import turned
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.symbolic import enable_casadi_numpy
 
@@ -47,13 +48,21 @@ INACTIVE_PARABOLA = (-1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 @dataclass(frozen=True)
 class MpcWeights:
-    """Cost weights of eq. (13): the paper's w_v = 1, w_X = w_Y = 10, w_o = 100."""
+    """Cost weights of eq. (13). The paper's are w_v = 1, w_X = w_Y = 10, w_o = 100
+    (:meth:`paper`); our default raises w_o to 1e4. Measured on paper-obstacles with the
+    real-time double integrator: w_o = 100 hit one obstacle (footprint 0.3 m into it),
+    300 cleared by 0.06 m, 1000 by 0.71 m, 1e4 by 1.06 m at the same mean speed (12.8 m/s)."""
 
     speed: float = 1.0  # w_v
     x: float = 10.0  # w_X
     y: float = 10.0  # w_Y
-    obstacle: float = 100.0  # w_o
+    obstacle: float = 1e4  # w_o (the paper: 100)
     control: float = 1e-4  # ours: sum |u|^2 regularization (0 for the paper's exact cost)
+
+    @classmethod
+    def paper(cls) -> MpcWeights:
+        """The paper's weights exactly (section V), without our control regularization."""
+        return cls(obstacle=100.0, control=0.0)
 
 
 @dataclass(frozen=True)
@@ -136,7 +145,7 @@ def build_problem(
     p_knots = ca.SX.sym("knots", pieces + 1)
     p_cx = ca.SX.sym("cx", pieces * (order + 1))
     p_cy = ca.SX.sym("cy", pieces * (order + 1))
-    p_obs = ca.SX.sym("obs", slots * 6)
+    p_obs = ca.SX.sym("obs", steps * slots * 6)  # one parabola per stage and slot
     p_mask = ca.SX.sym("mask", steps * slots)  # 1 where stage k sees obstacle slot j
     params = ca.vertcat(p_x0, p_vmax, p_env, p_knots, p_cx, p_cy, p_obs, p_mask)
     cx = ca.reshape(p_cx, order + 1, pieces).T
@@ -173,7 +182,7 @@ def build_problem(
         o_tol = SL[k, 0]
         obstacle_rows = []
         for j in range(slots):
-            c = p_obs[6 * j : 6 * j + 6]
+            c = p_obs[6 * (k * slots + j) : 6 * (k * slots + j) + 6]
             value = c[0] + c[1] * px + c[2] * py + c[3] * px * px + c[4] * px * py + c[5] * py * py
             obstacle_rows.append(o_tol - p_mask[k * slots + j] * value)
         g_obs.append(ca.vertcat(*obstacle_rows) if obstacle_rows else ca.SX(0, 1))
@@ -212,10 +221,20 @@ def obstacle_mask(request: PlanRequest, sigma: np.ndarray, slots: int, window: f
 
 
 def pack_parameters(
-    request: PlanRequest, layout: Layout, model: Model, slots: int, mask: np.ndarray | None = None
+    request: PlanRequest,
+    layout: Layout,
+    model: Model,
+    slots: int,
+    sigma: np.ndarray | None = None,
+    window: float = np.inf,
 ) -> tuple[np.ndarray, int]:
     """The parameter vector for ``request``; also returns how many obstacles were dropped.
-    ``mask`` (K, slots) is :func:`obstacle_mask` (default: every stage sees every obstacle)."""
+
+    ``sigma`` (K+1,) is the predicted arc length of each state (warm start or first guess):
+    with it, stage k sees obstacle j only within ``window`` m of it (:func:`obstacle_mask`)
+    and gets its parabola turned to the reference's tangent at sigma_{k+1}
+    (:func:`nearlimit.obstacles.turned`). Without it every stage sees every obstacle as given.
+    """
     x = request.state
     if model == "double-integrator":
         x0 = np.concatenate([x, [0.0]])
@@ -231,7 +250,17 @@ def pack_parameters(
     knots = request.ref_x.knots
     obstacles = list(request.obstacles[:slots])
     dropped = len(request.obstacles) - len(obstacles)
-    obs = [o.coefficients for o in obstacles] + [INACTIVE_PARABOLA] * (slots - len(obstacles))
+    stage_obstacles = np.tile(np.array(INACTIVE_PARABOLA), (layout.steps, slots, 1))
+    mask = np.ones((layout.steps, slots))
+    if sigma is None:
+        for j, o in enumerate(obstacles):
+            stage_obstacles[:, j] = o.coefficients
+    else:
+        mask = obstacle_mask(request, sigma, slots, window)
+        heading = np.arctan2(request.ref_y(sigma[1:], 1), request.ref_x(sigma[1:], 1))
+        for j, o in enumerate(obstacles):
+            for k in range(layout.steps):
+                stage_obstacles[k, j] = turned(o, heading[k]).coefficients
     params = np.concatenate(
         [
             x0,
@@ -240,8 +269,8 @@ def pack_parameters(
             knots,
             request.ref_x.coeffs.ravel(),
             request.ref_y.coeffs.ravel(),
-            np.ravel(obs) if slots else [],
-            (np.ones((layout.steps, slots)) if mask is None else mask).ravel(),
+            stage_obstacles.ravel(),
+            mask.ravel(),
         ]
     )
     return params, dropped
