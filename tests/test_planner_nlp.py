@@ -141,14 +141,15 @@ def test_plan_goes_around_an_obstacle_on_the_path(planners):
     assert plan.xy[beside, 1] > 2.0
     clearance = footprint_clearance(plan.xy, 0.0, 2.254, 0.805, (45.0, 0.0), 1.0)
     assert clearance.min() > 0.0
-    # With the paper's weights (w_o = 100 against w_Y = 10) the soft parabola is entered by
-    # about 0.6 m; a heavier obstacle weight keeps the plan outside it.
-    assert obstacle.parabola(plan.xy[:, 0], plan.xy[:, 1]).max() > 0.1
-    strict = NlpPlanner(
-        mode="converged", gamma=ENV.gamma, settings=NlpSettings(weights=MpcWeights(obstacle=1e5))
+    # Our default w_o = 1e4 keeps the plan outside the soft parabola; with the paper's
+    # weights the footprint still clears the circle.
+    assert obstacle.parabola(plan.xy[:, 0], plan.xy[:, 1]).max() <= 0.05
+    paper = NlpPlanner(
+        mode="converged", gamma=ENV.gamma, settings=NlpSettings(weights=MpcWeights.paper())
     )
-    strict_plan = strict.plan(request)
-    assert obstacle.parabola(strict_plan.xy[:, 0], strict_plan.xy[:, 1]).max() <= 0.02
+    paper_plan = paper.plan(request)
+    assert paper_plan.success
+    assert footprint_clearance(paper_plan.xy, 0.0, 2.254, 0.805, (45.0, 0.0), 1.0).min() > 0.0
 
 
 def test_bicycle_baseline_solves_the_same_requests(planners):
