@@ -13,7 +13,9 @@ available, JIT-compiled so that many steps run in one call.
 from __future__ import annotations
 
 import logging
+import os
 import shutil
+import tempfile
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -212,7 +214,7 @@ def _jit_options() -> dict:
         return {
             "jit": True,
             "compiler": "shell",
-            "jit_options": {"flags": ["-O1"], "verbose": False},
+            "jit_options": {"flags": ["-O1"], "verbose": False, "directory": tempfile.gettempdir() + os.sep},
         }
     logger.info("no C compiler found: the plant runs on CasADi's virtual machine (slower)")
     return {}
