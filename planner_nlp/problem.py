@@ -35,15 +35,14 @@ import numpy as np
 
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.models import DIU, KB, double_integrator, kinematic_bicycle
-from nearlimit.obstacles import turned
 from nearlimit.planning import DI, PlanRequest
+from nearlimit.stage_obstacles import stage_parabolas
 from nearlimit.symbolic import enable_casadi_numpy
 
 enable_casadi_numpy()
 
 Model = Literal["double-integrator", "kinematic-bicycle"]
 SLACKS = ("O_tol",)
-INACTIVE_PARABOLA = (-1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -204,22 +203,6 @@ def build_problem(
     return nlp, residual, layout, cost_terms, trajectory
 
 
-def obstacle_mask(request: PlanRequest, sigma: np.ndarray, slots: int, window: float) -> np.ndarray:
-    """(K, slots) 1 where the predicted sigma of state k + 1 is within ``window`` m of the
-    obstacle's sigma, else 0 (and 0 for unused slots).
-
-    The bounding parabolas are unbounded: around a curve, an obstacle's parabola covers the
-    inside of the curve and the straight that leads into it, so applied to every stage it
-    blocks the road far from the obstacle (measured on paper-obstacles: every planner left
-    the road 40 m before the first half circle). Each stage sees only the obstacles near its
-    predicted position along the path (the paper's "different parabola for each time step").
-    """
-    mask = np.zeros((len(sigma) - 1, slots))
-    for j, obstacle_sigma in enumerate(request.obstacle_sigma[:slots]):
-        mask[:, j] = np.abs(sigma[1:] - obstacle_sigma) <= window
-    return mask
-
-
 def pack_parameters(
     request: PlanRequest,
     layout: Layout,
@@ -248,19 +231,8 @@ def pack_parameters(
             f"the planner was built for {layout.pieces} of order {layout.order} (use the same HorizonConfig)"
         )
     knots = request.ref_x.knots
-    obstacles = list(request.obstacles[:slots])
-    dropped = len(request.obstacles) - len(obstacles)
-    stage_obstacles = np.tile(np.array(INACTIVE_PARABOLA), (layout.steps, slots, 1))
-    mask = np.ones((layout.steps, slots))
-    if sigma is None:
-        for j, o in enumerate(obstacles):
-            stage_obstacles[:, j] = o.coefficients
-    else:
-        mask = obstacle_mask(request, sigma, slots, window)
-        heading = np.arctan2(request.ref_y(sigma[1:], 1), request.ref_x(sigma[1:], 1))
-        for j, o in enumerate(obstacles):
-            for k in range(layout.steps):
-                stage_obstacles[k, j] = turned(o, heading[k]).coefficients
+    dropped = max(len(request.obstacles) - slots, 0)
+    stage_obstacles, mask = stage_parabolas(request, sigma, slots, window)
     params = np.concatenate(
         [
             x0,

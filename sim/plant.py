@@ -214,7 +214,11 @@ def _jit_options() -> dict:
         return {
             "jit": True,
             "compiler": "shell",
-            "jit_options": {"flags": ["-O1"], "verbose": False, "directory": tempfile.gettempdir() + os.sep},
+            "jit_options": {
+                "flags": ["-O1"],
+                "verbose": False,
+                "directory": tempfile.gettempdir() + os.sep,
+            },
         }
     logger.info("no C compiler found: the plant runs on CasADi's virtual machine (slower)")
     return {}
