@@ -1,0 +1,69 @@
+"""Linearizations the SCP needs, as plain numpy (the model itself is nearlimit.models).
+
+- :func:`euler_jacobians`: the explicit-Euler step of the double integrator, eq. (11b),
+  x+ = x + h f_2di(x, u), as x+ ~ A x + B u + c around (x_bar, u_bar).
+- :func:`reference_lines`: p(s) ~ a + b s around s_bar, for p_X and p_Y.
+- :func:`parabola_planes`: p_o(X, Y) ~ g0 + gx X + gy Y around (X_bar, Y_bar). The parabola is
+  a concave function of position (p_o = eta_v - side eta - a xi^2 with a > 0), so its tangent
+  plane lies above it everywhere: O_tol >= plane implies O_tol >= p_o. The linearized
+  constraint is conservative (tests/test_planner_convex.py checks it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nearlimit.models import double_integrator
+from nearlimit.planning import DI, PlanRequest
+
+
+def euler_jacobians(states: np.ndarray, controls: np.ndarray, step: float, gamma: float):
+    """(A (K, 7, 7), B (K, 7, 2), c (K, 7)) of the Euler step around states (K+1, 7), controls (K, 2)."""
+    steps = controls.shape[0]
+    A = np.tile(np.eye(7), (steps, 1, 1))
+    B = np.zeros((steps, 7, 2))
+    c = np.zeros((steps, 7))
+    for k in range(steps):
+        x, u = states[k], controls[k]
+        psi, vx, vy = x[DI.PSI], x[DI.VX], x[DI.VY]
+        cs, sn = np.cos(psi), np.sin(psi)
+        speed = max(np.hypot(vx, vy), 1e-6)
+        jac = np.zeros((7, 7))
+        jac[DI.X, [DI.PSI, DI.VX, DI.VY]] = (-vx * sn - vy * cs, cs, -sn)
+        jac[DI.Y, [DI.PSI, DI.VX, DI.VY]] = (vx * cs - vy * sn, sn, cs)
+        jac[DI.PSI, DI.VPSI] = 1.0
+        jac[DI.S, [DI.VX, DI.VY]] = (vx / speed, vy / speed)
+        A[k] += step * jac
+        B[k, DI.VX, 0] = step
+        B[k, DI.VY, 1] = step
+        B[k, DI.VPSI, 1] = step * gamma
+        c[k] = x + step * double_integrator(x, u, gamma) - A[k] @ x - B[k] @ u
+    return A, B, c
+
+
+def rollout(x0: np.ndarray, controls: np.ndarray, step: float, gamma: float) -> np.ndarray:
+    """States (K+1, 7) of the nonlinear Euler steps from x0 under controls (K, 2)."""
+    states = np.zeros((controls.shape[0] + 1, 7))
+    states[0] = x0
+    for k, u in enumerate(controls):
+        states[k + 1] = states[k] + step * double_integrator(states[k], u, gamma)
+    return states
+
+
+def reference_lines(request: PlanRequest, sigma: np.ndarray):
+    """(a_x, b_x, a_y, b_y), each (n,): p(s) ~ a + b s around s = sigma."""
+    bx, by = request.ref_x(sigma, 1), request.ref_y(sigma, 1)
+    return request.ref_x(sigma) - bx * sigma, bx, request.ref_y(sigma) - by * sigma, by
+
+
+def parabola_planes(coefficients: np.ndarray, mask: np.ndarray, x: np.ndarray, y: np.ndarray):
+    """(g0, gx, gy), each (K, slots): mask p_o linearized at (x, y) (K,) per stage and slot.
+
+    coefficients: (K, slots, 6) of p = c0 + c1 X + c2 Y + c3 X^2 + c4 X Y + c5 Y^2.
+    """
+    c0, c1, c2, c3, c4, c5 = np.moveaxis(coefficients, -1, 0)
+    X, Y = x[:, None], y[:, None]
+    value = c0 + c1 * X + c2 * Y + c3 * X * X + c4 * X * Y + c5 * Y * Y
+    gx = c1 + 2 * c3 * X + c4 * Y
+    gy = c2 + c4 * X + 2 * c5 * Y
+    return mask * (value - gx * X - gy * Y), mask * gx, mask * gy
