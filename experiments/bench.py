@@ -60,13 +60,7 @@ def bench_plant(
 
 
 # ---------------------------------------------------------------- planners
-PLANNER_SPECS = {
-    "nlp": ("double-integrator", "realtime"),
-    "nlp-converged": ("double-integrator", "converged"),
-    "kinematic": ("kinematic-bicycle", "realtime"),
-    "kinematic-converged": ("kinematic-bicycle", "converged"),
-}
-REFERENCE_OF = {"nlp": "nlp-converged", "kinematic": "kinematic-converged"}
+REFERENCE_OF = {"nlp": "nlp-converged", "kinematic": "kinematic-converged", "scp": "nlp-converged"}
 
 
 @dataclass(frozen=True)
@@ -174,16 +168,15 @@ def bench_planners(
     names=("nlp", "nlp-converged", "kinematic", "kinematic-converged"), recorded=None
 ) -> dict[str, PlannerBench]:
     """Solve the recorded requests in order with each planner (warm starts as in a closed loop)."""
+    from experiments.planners import make_planner
     from nearlimit.envelope import identified_envelope
-    from planner_nlp import NlpPlanner
 
     recorded = recorded or record_requests()
     requests = rebuild_requests(recorded)
-    gamma = identified_envelope().gamma
+    envelope = identified_envelope()
     plans = {}
     for name in dict.fromkeys([*names, *(REFERENCE_OF[n] for n in names if n in REFERENCE_OF)]):
-        model, mode = PLANNER_SPECS[name]
-        planner = NlpPlanner(model=model, mode=mode, gamma=gamma, name=name)
+        planner = make_planner(name, envelope)
         out, previous = [], None
         for request in requests:
             if previous is not None and (request.time <= previous.time):

@@ -260,7 +260,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run one planner in closed loop on a scenario")
     _add_run_options(run)
     run.add_argument(
-        "--planner", default="nlp", help="nlp, nlp-converged, kinematic, kinematic-converged"
+        "--planner", default="nlp", help="nlp, nlp-converged, kinematic, kinematic-converged, scp"
     )
     run.add_argument(
         "--out", default="out/run", help="directory for summary.json, trace.csv and the figures"
@@ -272,7 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_run_options(compare)
     compare.add_argument(
-        "--planners", nargs="+", default=["nlp", "kinematic", "nlp-converged"], help="planner names"
+        "--planners", nargs="+", default=["nlp", "scp", "kinematic"], help="planner names"
     )
     compare.add_argument(
         "--out", default="out/compare", help="directory for the table, traces and figures"

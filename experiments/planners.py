@@ -11,11 +11,9 @@ AVAILABLE = {
     "nlp-converged": ("double-integrator", "converged"),
     "kinematic": ("kinematic-bicycle", "realtime"),
     "kinematic-converged": ("kinematic-bicycle", "converged"),
+    "scp": ("double-integrator", "scp"),
 }
-NOT_YET = {
-    "scp": "the sequential-convex planner (planner_convex) is not built yet",
-    "qss-tracker": "the QSS-tracker baseline is not built yet",
-}
+NOT_YET = {"qss-tracker": "the QSS-tracker baseline is not built yet"}
 
 
 class UnknownPlannerError(ValueError):
@@ -32,6 +30,10 @@ def make_planner(
         )
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
+    if name == "scp":
+        from planner_convex import ScpPlanner
+
+        return ScpPlanner(gamma=envelope.gamma, horizon=horizon, name=name)
     from planner_nlp import NlpPlanner
 
     model, mode = AVAILABLE[name]

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
@@ -37,16 +37,23 @@ logger = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class ScpSettings:
-    """SCP settings (defaults from `nearlimit bench`, README "planner_convex")."""
+    """SCP settings. Defaults measured on 120 recorded requests (README "planner_convex"):
+    trust weight 1 / 0.1 / 0.01 with 2 iterations gave a median cost gap to the converged
+    NLP of 8.8 % / 0.88 % / 0.25 %; 3 iterations with 0.01: 0.07 % at 1.5x the time."""
 
-    max_iterations: int = 3
+    max_iterations: int = 2
     tolerance: float = 1e-3  # m/s^2, stop when the controls change less than this
-    trust_weight: float = 1.0  # rho of the proximal term
+    trust_weight: float = 0.01  # rho of the proximal term
     obstacle_slots: int = 4
     obstacle_window: float = 15.0  # m, as planner_nlp
-    weights: tuple[float, float, float, float, float] = (1.0, 10.0, 10.0, 1e4, 1e-4)  # w_v, w_X, w_Y, w_o, w_u as planner_nlp
+    weights: tuple[float, float, float, float, float] = (
+        1.0,
+        10.0,
+        10.0,
+        1e4,
+        1e-4,
+    )  # w_v, w_X, w_Y, w_o, w_u as planner_nlp
     fallback_deceleration: float = 6.0  # m/s^2
-    extra: dict = field(default_factory=dict, compare=False)
 
 
 class ScpPlanner:
@@ -54,7 +61,13 @@ class ScpPlanner:
 
     model = "double-integrator"
 
-    def __init__(self, gamma: float = 0.155, horizon: HorizonConfig | None = None, settings: ScpSettings | None = None, name: str = "scp"):
+    def __init__(
+        self,
+        gamma: float = 0.155,
+        horizon: HorizonConfig | None = None,
+        settings: ScpSettings | None = None,
+        name: str = "scp",
+    ):
         self.gamma = float(gamma)
         self.horizon = horizon or HorizonConfig()
         self.settings = settings or ScpSettings()
@@ -83,12 +96,23 @@ class ScpPlanner:
             "x_bar": cp.Parameter((K + 1, 7)), "u_bar": cp.Parameter((K, 2)),
         }  # fmt: skip
         constraints = [x[0] == p["x0"]]
-        constraints += [x[k + 1] == p["A"][k] @ x[k] + p["B"][k] @ u[k] + p["c"][k] for k in range(K)]
-        constraints += [cp.norm(cp.multiply(p["inv_axes"], u), 2, axis=1) <= 1]  # friction ellipse, SOC
-        constraints += [u @ p["poly_a"].T <= np.ones((K, 1)) @ cp.reshape(p["poly_b"], (1, 2), order="C")]
+        constraints += [
+            x[k + 1] == p["A"][k] @ x[k] + p["B"][k] @ u[k] + p["c"][k] for k in range(K)
+        ]
+        constraints += [
+            cp.norm(cp.multiply(p["inv_axes"], u), 2, axis=1) <= 1
+        ]  # friction ellipse, SOC
+        constraints += [
+            u @ p["poly_a"].T <= np.ones((K, 1)) @ cp.reshape(p["poly_b"], (1, 2), order="C")
+        ]
         constraints += [u[:, 0] >= p["a_min"], u[:, 0] <= p["a_max"]]
         for j in range(slots):
-            constraints.append(o >= p["g0"][:, j] + cp.multiply(p["gx"][:, j], x[1:, DI.X]) + cp.multiply(p["gy"][:, j], x[1:, DI.Y]))
+            constraints.append(
+                o
+                >= p["g0"][:, j]
+                + cp.multiply(p["gx"][:, j], x[1:, DI.X])
+                + cp.multiply(p["gy"][:, j], x[1:, DI.Y])
+            )
         sigma = x[1:, DI.S]
         cost = (
             w_v * cp.sum_squares(p["v_max"] - x[1:, DI.VX])
@@ -96,11 +120,14 @@ class ScpPlanner:
             + w_y * cp.sum_squares(x[1:, DI.Y] - p["ay"] - cp.multiply(p["by"], sigma))
             + w_o * cp.sum_squares(o)
             + w_u * cp.sum_squares(u)
-            + self.settings.trust_weight * (cp.sum_squares(x - p["x_bar"]) + cp.sum_squares(u - p["u_bar"]))
+            + self.settings.trust_weight
+            * (cp.sum_squares(x - p["x_bar"]) + cp.sum_squares(u - p["u_bar"]))
         )
         self.problem = cp.Problem(cp.Minimize(cost), constraints)
         if not self.problem.is_dpp():
-            raise RuntimeError("the SCP subproblem is not DPP: it would be recompiled at every solve")
+            raise RuntimeError(
+                "the SCP subproblem is not DPP: it would be recompiled at every solve"
+            )
         self._x, self._u, self._o, self._p = x, u, o, p
 
     def reset(self) -> None:
@@ -112,7 +139,12 @@ class ScpPlanner:
             shift = (request.time - previous.t[0]) / request.step
             if 0 <= shift < self.steps / 2:
                 index = np.clip(np.arange(self.steps) + shift, 0, self.steps - 1)
-                return np.column_stack([np.interp(index, np.arange(self.steps), previous.controls[:, i]) for i in range(2)])
+                return np.column_stack(
+                    [
+                        np.interp(index, np.arange(self.steps), previous.controls[:, i])
+                        for i in range(2)
+                    ]
+                )
         return np.zeros((self.steps, 2))
 
     def _set_parameters(self, request, states, controls, coefficients, mask, env) -> None:
@@ -120,12 +152,16 @@ class ScpPlanner:
         A, B, c = euler_jacobians(states, controls, request.step, self.gamma)
         for k in range(self.steps):
             p["A"][k].value, p["B"][k].value, p["c"][k].value = A[k], B[k], c[k]
-        p["ax"].value, p["bx"].value, p["ay"].value, p["by"].value = reference_lines(request, states[1:, DI.S])
+        p["ax"].value, p["bx"].value, p["ay"].value, p["by"].value = reference_lines(
+            request, states[1:, DI.S]
+        )
         g0, gx, gy = parabola_planes(coefficients, mask, states[1:, DI.X], states[1:, DI.Y])
         p["g0"].value, p["gx"].value, p["gy"].value = g0, gx, gy
         p["x_bar"].value, p["u_bar"].value = states, controls
 
-    def nonlinear_cost(self, request: PlanRequest, states, controls, coefficients, mask) -> dict[str, float]:
+    def nonlinear_cost(
+        self, request: PlanRequest, states, controls, coefficients, mask
+    ) -> dict[str, float]:
         """Cost terms of the nonlinear problem (the one planner_nlp solves) for a rollout."""
         w_v, w_x, w_y, w_o, w_u = self.settings.weights
         nxt = states[1:]
@@ -146,7 +182,9 @@ class ScpPlanner:
         """Solve for ``request``; never raises on a solver failure."""
         start = time.perf_counter()
         if request.steps != self.steps:
-            raise ValueError(f"plan request has {request.steps} steps; {self.name} was built for {self.steps}")
+            raise ValueError(
+                f"plan request has {request.steps} steps; {self.name} was built for {self.steps}"
+            )
         if not np.all(np.isfinite(request.state)):
             return self._fail(request, "invalid request", "state is not finite", start)
         env = request.envelope
@@ -157,11 +195,18 @@ class ScpPlanner:
         p["inv_axes"].value = np.tile([1.0 / env.alpha, 1.0 / env.beta], (self.steps, 1))
         p["poly_a"].value, p["poly_b"].value = env.polygon_matrix, env.polygon_rhs
         p["a_min"].value, p["a_max"].value = request.a_min, request.a_max
-        controls = np.clip(self._initial_controls(request), [request.a_min, -np.inf], [request.a_max, np.inf])
+        controls = np.clip(
+            self._initial_controls(request), [request.a_min, -np.inf], [request.a_max, np.inf]
+        )
         states = rollout(x0, controls, request.step, self.gamma)
         accepted, iterations, solver_time, status = False, 0, 0.0, "not solved"
         for iterations in range(1, self.settings.max_iterations + 1):  # noqa: B007 - reported
-            coefficients, mask = stage_parabolas(request, states[:, DI.S], self.settings.obstacle_slots, self.settings.obstacle_window)
+            coefficients, mask = stage_parabolas(
+                request,
+                states[:, DI.S],
+                self.settings.obstacle_slots,
+                self.settings.obstacle_window,
+            )
             self._set_parameters(request, states, controls, coefficients, mask, env)
             try:
                 self.problem.solve(solver=cp.CLARABEL, warm_start=True)
@@ -170,7 +215,11 @@ class ScpPlanner:
                 break
             status = self.problem.status
             solver_time += float(self.problem.solver_stats.solve_time or 0.0)
-            if status != cp.OPTIMAL or self._u.value is None or not np.all(np.isfinite(self._u.value)):
+            if (
+                status != cp.OPTIMAL
+                or self._u.value is None
+                or not np.all(np.isfinite(self._u.value))
+            ):
                 break  # never linearize around a failed or inaccurate iterate
             new_controls = np.array(self._u.value)
             change = float(np.max(np.abs(new_controls - controls)))
@@ -179,8 +228,12 @@ class ScpPlanner:
             if change < self.settings.tolerance:
                 break
         if not accepted:
-            return self._fail(request, str(status), f"SCP subproblem not solved: {status}", start, iterations)
-        coefficients, mask = stage_parabolas(request, states[:, DI.S], self.settings.obstacle_slots, self.settings.obstacle_window)
+            return self._fail(
+                request, str(status), f"SCP subproblem not solved: {status}", start, iterations
+            )
+        coefficients, mask = stage_parabolas(
+            request, states[:, DI.S], self.settings.obstacle_slots, self.settings.obstacle_window
+        )
         terms = self.nonlinear_cost(request, states, controls, coefficients, mask)
         margins = env.margins(controls, request.v0)
         plan = Plan(
@@ -206,12 +259,20 @@ class ScpPlanner:
         self._previous = plan
         return plan
 
-    def _fail(self, request: PlanRequest, status: str, message: str, start: float, iterations: int = 0) -> Plan:
+    def _fail(
+        self, request: PlanRequest, status: str, message: str, start: float, iterations: int = 0
+    ) -> Plan:
         logger.info("%s at t = %.2f s: %s", self.name, request.time, message)
         previous = self._previous
         plan = shift_plan(previous, request, status, message) if previous is not None else None
         if plan is None:
-            plan = braking_plan(request, self.settings.fallback_deceleration, self.model, status=status, message=message)
+            plan = braking_plan(
+                request,
+                self.settings.fallback_deceleration,
+                self.model,
+                status=status,
+                message=message,
+            )
         self._previous = plan
         from dataclasses import replace
 
