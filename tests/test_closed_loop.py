@@ -103,7 +103,7 @@ def test_qss_reaches_sqrt_beta_r_in_a_circle_and_accelerates_as_the_closed_form(
     assert profile.speed_at(99.9) == pytest.approx(v_circle, rel=1e-2)
 
 
-@pytest.mark.parametrize("planner", ["nlp", "kinematic", "nlp-converged"])
+@pytest.mark.parametrize("planner", ["nlp", "kinematic", "nlp-converged", "scp"])
 def test_short_closed_loop_finishes_with_every_summary_field(tmp_path, planner):
     scenario = tmp_path / "curve.toml"
     scenario.write_text(CURVE)
