@@ -165,7 +165,7 @@ class PlannerBench:
 
 
 def bench_planners(
-    names=("nlp", "nlp-converged", "kinematic", "kinematic-converged"), recorded=None
+    names=("nlp", "nlp-converged", "kinematic", "kinematic-converged", "scp"), recorded=None
 ) -> dict[str, PlannerBench]:
     """Solve the recorded requests in order with each planner (warm starts as in a closed loop)."""
     from experiments.planners import make_planner
