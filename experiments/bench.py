@@ -203,3 +203,50 @@ def bench_planners(
             requests=len(out),
         )
     return report
+
+
+def sweep_scp(
+    trust_weights=(1.0, 0.1, 0.01), iterations=(2, 3, 5), per_scenario: int = 60
+) -> list[dict]:
+    """SCP cost gap and time against trust weight and iteration count (README "planner_convex")."""
+    from nearlimit.envelope import identified_envelope
+    from planner_convex import ScpPlanner, ScpSettings
+    from planner_nlp import NlpPlanner
+
+    envelope = identified_envelope()
+    requests = rebuild_requests(record_requests(per_scenario))
+
+    def solve_all(planner):
+        out, previous = [], None
+        for request in requests:
+            if previous is not None and request.time <= previous.time:
+                planner.reset()
+            out.append(planner.plan(request))
+            previous = request
+        return out
+
+    reference = solve_all(NlpPlanner(mode="converged", gamma=envelope.gamma))
+    rows = []
+    for rho in trust_weights:
+        for count in iterations:
+            plans = solve_all(
+                ScpPlanner(
+                    gamma=envelope.gamma,
+                    settings=ScpSettings(max_iterations=count, trust_weight=rho),
+                )
+            )
+            gaps = [
+                (p.cost - r.cost) / max(r.cost, 1.0)
+                for p, r in zip(plans, reference, strict=True)
+                if p.success and r.success
+            ]
+            rows.append(
+                {
+                    "trust_weight": rho,
+                    "iterations": count,
+                    "median_ms": float(np.median([p.solve_time_s for p in plans]) * 1e3),
+                    "cost_gap_median": float(np.median(gaps)),
+                    "failures": int(sum(not p.success for p in plans)),
+                }
+            )
+    return rows

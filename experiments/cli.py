@@ -284,6 +284,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--sim-seconds", type=float, default=60.0, help="simulated lap length, s")
     bench.add_argument("--repeats", type=int, default=5, help="repeats (the median is reported)")
     bench.add_argument("--plant-only", action="store_true", help="skip the planner benchmarks")
+    bench.add_argument(
+        "--scp-sweep",
+        action="store_true",
+        help="also sweep the SCP's trust weight and iteration count",
+    )
     bench.set_defaults(func=_cmd_bench)
 
     envelope = sub.add_parser("envelope", help="acceleration envelope of the double integrator")
