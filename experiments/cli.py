@@ -42,6 +42,17 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         "plant": asdict(plant),
         "planners": {name: asdict(row) for name, row in planners.items()},
     }
+    if args.scp_sweep:
+        from experiments.bench import sweep_scp
+
+        report["scp_sweep"] = sweep_scp()
+        print(
+            f"\nscp sweep (120 recorded requests)\n{'trust weight':>13}{'iterations':>11}{'median ms':>10}{'cost gap':>10}"
+        )
+        for row in report["scp_sweep"]:
+            print(
+                f"{row['trust_weight']:13g}{row['iterations']:11d}{row['median_ms']:10.1f}{row['cost_gap_median']:10.2%}"
+            )
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2))
         print(f"wrote {args.json}")
