@@ -103,3 +103,21 @@ def braking_plan(
         message=message,
         s0=request.s0,
     )
+
+
+def fallback_plan(
+    previous: Plan | None,
+    request: PlanRequest,
+    deceleration: float,
+    model: str,
+    status: str,
+    message: str,
+    solve_time_s: float,
+    iterations: int = 0,
+) -> Plan:
+    """What a planner returns on a failed solve: ``previous`` shifted to the request's time,
+    or a braking plan when there is none (or too little of it is left)."""
+    plan = shift_plan(previous, request, status, message) if previous is not None else None
+    if plan is None:
+        plan = braking_plan(request, deceleration, model, status=status, message=message)
+    return replace(plan, solve_time_s=solve_time_s, iterations=iterations)

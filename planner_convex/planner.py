@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
-from nearlimit.fallback import braking_plan, shift_plan
+from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig
 from nearlimit.planning import DI, Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
@@ -263,17 +263,14 @@ class ScpPlanner:
         self, request: PlanRequest, status: str, message: str, start: float, iterations: int = 0
     ) -> Plan:
         logger.info("%s at t = %.2f s: %s", self.name, request.time, message)
-        previous = self._previous
-        plan = shift_plan(previous, request, status, message) if previous is not None else None
-        if plan is None:
-            plan = braking_plan(
-                request,
-                self.settings.fallback_deceleration,
-                self.model,
-                status=status,
-                message=message,
-            )
-        self._previous = plan
-        from dataclasses import replace
-
-        return replace(plan, solve_time_s=time.perf_counter() - start, iterations=iterations)
+        self._previous = fallback_plan(
+            self._previous,
+            request,
+            self.settings.fallback_deceleration,
+            self.model,
+            status,
+            message,
+            time.perf_counter() - start,
+            iterations,
+        )
+        return self._previous

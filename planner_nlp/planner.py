@@ -18,7 +18,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from nearlimit.fallback import braking_plan, shift_plan
+from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig
 from nearlimit.models import DIU, KB, KBU
 from nearlimit.planning import DI, Plan, PlanRequest
@@ -436,17 +436,14 @@ class NlpPlanner:
     ) -> Plan:
         logger.info("%s at t = %.2f s: %s", self.name, request.time, message)
         self._warm = None
-        previous = self._previous
-        plan = shift_plan(previous, request, status, message) if previous is not None else None
-        if plan is None:
-            plan = braking_plan(
-                request,
-                self.settings.fallback_deceleration,
-                self.model,
-                status=status,
-                message=message,
-            )
-        self._previous = plan
-        from dataclasses import replace
-
-        return replace(plan, solve_time_s=time.perf_counter() - start, iterations=iterations)
+        self._previous = fallback_plan(
+            self._previous,
+            request,
+            self.settings.fallback_deceleration,
+            self.model,
+            status,
+            message,
+            time.perf_counter() - start,
+            iterations,
+        )
+        return self._previous
