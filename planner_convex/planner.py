@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -209,7 +210,10 @@ class ScpPlanner:
             )
             self._set_parameters(request, states, controls, coefficients, mask, env)
             try:
-                self.problem.solve(solver=cp.CLARABEL, warm_start=True)
+                with warnings.catch_warnings():
+                    # CVXPY warns on an inaccurate solution; the status check below handles it.
+                    warnings.simplefilter("ignore", UserWarning)
+                    self.problem.solve(solver=cp.CLARABEL, warm_start=True)
             except cp.error.SolverError as err:
                 status = f"solver error: {err}"
                 break
