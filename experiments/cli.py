@@ -114,8 +114,17 @@ def _cmd_envelope_identify(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_one(scenario, planner_name: str, args: argparse.Namespace):
-    """One closed loop with a progress bar; returns (RunResult, RunSummary)."""
+def _rerun_path(args: argparse.Namespace, planner_name: str, several: bool) -> Path | None:
+    """The .rrd file of one planner's run: FILE itself, or FILE_<planner>.rrd in a compare."""
+    if not args.rerun:
+        return None
+    path = Path(args.rerun)
+    return path.with_name(f"{path.stem}_{planner_name}{path.suffix or '.rrd'}") if several else path
+
+
+def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: Path | None = None):
+    """One closed loop with a progress bar; returns (RunResult, RunSummary). With
+    ``rerun_file`` every step is logged to that Rerun recording (or spawned to a viewer)."""
     from tqdm import tqdm
 
     from experiments.planners import make_planner
@@ -132,6 +141,27 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace):
         stitching=not args.no_stitching,
         horizon=horizon,
     )
+    observers, recording, observer = [], None, None
+    if rerun_file is not None or getattr(args, "rerun_spawn", False):
+        import rerun as rr
+
+        from rerun_logging.observer import RerunObserver, default_blueprint, save_recording
+
+        recording = rr.RecordingStream("nearlimit", recording_id=f"{scenario.name}-{planner_name}")
+        written = save_recording(recording, rerun_file) if rerun_file is not None else False
+        if getattr(args, "rerun_spawn", False):
+            try:
+                recording.spawn(default_blueprint=default_blueprint())
+            except Exception as err:  # no viewer installed: say so, keep the run
+                logger.warning("cannot spawn a Rerun viewer: %s", err)
+        if written or getattr(args, "rerun_spawn", False):
+            observer = RerunObserver(recording, scenario.path, scenario.obstacles)
+            observers.append(observer)
+        elif rerun_file is not None:
+            print(
+                f"nearlimit: cannot write {rerun_file}; the run goes on without a recording",
+                file=sys.stderr,
+            )
     with tqdm(
         total=round(scenario.path.length),
         unit="m",
@@ -151,7 +181,13 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace):
             scenario.obstacles,
             config=config,
             progress=progress,
+            observers=observers,
         )
+    if observer is not None:
+        observer.close()
+        recording.disconnect()
+        if rerun_file is not None:
+            print(f"wrote the Rerun recording {rerun_file} (open it with: rerun {rerun_file})")
     summary = summarize(
         result, scenario.name, planner_name, envelope, scenario.mu, scenario.start_speed
     )
@@ -199,7 +235,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from nearlimit.qss import qss_profile
 
     scenario = load_scenario(args.scenario)
-    result, summary = _run_one(scenario, args.planner, args)
+    result, summary = _run_one(
+        scenario, args.planner, args, _rerun_path(args, args.planner, several=False)
+    )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
@@ -227,7 +265,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     results, summaries = {}, []
     for name in args.planners:
-        result, summary = _run_one(scenario, name, args)
+        result, summary = _run_one(
+            scenario, name, args, _rerun_path(args, name, several=len(args.planners) > 1)
+        )
         results[name] = result
         summaries.append(summary)
         (out / f"summary_{name}.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
@@ -255,6 +295,16 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--time-limit", type=float, default=None, help="s (default: the scenario's, else 120)"
+    )
+    parser.add_argument(
+        "--rerun",
+        metavar="FILE.rrd",
+        help="log every step to a Rerun recording (compare: FILE_<planner>.rrd)",
+    )
+    parser.add_argument(
+        "--rerun-spawn",
+        action="store_true",
+        help="also stream to a Rerun viewer when one is installed",
     )
     parser.add_argument(
         "--no-stitching",
