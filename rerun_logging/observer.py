@@ -140,7 +140,7 @@ class RerunObserver:
         )
         strips = [p.boundary(np.linspace(-15, 15, 31)) for p in request.obstacles]
         rec.log("world/parabolas", rr.LineStrips2D(strips, colors=[[220, 60, 60]]))
-        rec.log("solver/solve_time_ms", rr.Scalars(plan.solve_time_s * 1e3))
+        rec.log("solver/solve_time_ms", rr.Scalars(record.solve_wall_time * 1e3))
         rec.log("solver/iterations", rr.Scalars(float(plan.iterations)))
         for name, value in plan.cost_terms.items():
             rec.log(f"solver/cost/{name}", rr.Scalars(float(value)))

@@ -63,6 +63,7 @@ class StepRecord:
     request: PlanRequest | None  # the request, on steps where a new plan was made
     new_plan: bool
     stitched: bool  # the last request started from the previous plan
+    solve_wall_time: float  # s, the runner's wall time of the last plan() call
 
 
 @dataclass
@@ -183,7 +184,17 @@ def run_closed_loop(
         control = controller.step(state, plan, t)
         outputs = plant.outputs(state, control.inputs)
         record = StepRecord(
-            t, state, control, outputs, s, lateral, plan, request, request is not None, stitched
+            t,
+            state,
+            control,
+            outputs,
+            s,
+            lateral,
+            plan,
+            request,
+            request is not None,
+            stitched,
+            solve_times[-1],
         )
         for observer in observers:
             observer(record)
