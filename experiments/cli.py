@@ -194,27 +194,6 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: 
     return result, summary
 
 
-def _summary_rows(summaries) -> list[str]:
-    header = f"{'planner':<20}{'end':>10}{'lap s':>8}{'/QSS':>7}{'mean v':>8}{'lat RMS':>9}{'lat max':>9}{'clear m':>9}{'coll':>6}{'fail':>6}{'med ms':>8}{'p95 ms':>8}{'slip deg':>9}"
-    rows = [header]
-    for s in summaries:
-        ratio = (
-            f"{s.lap_time_ratio_to_qss:7.2f}"
-            if s.lap_time_ratio_to_qss is not None
-            else f"{'-':>7}"
-        )
-        clear = (
-            f"{s.min_obstacle_clearance_m:9.2f}"
-            if s.min_obstacle_clearance_m is not None
-            else f"{'-':>9}"
-        )
-        rows.append(
-            f"{s.planner:<20}{s.end_reason:>10}{s.sim_time_s:8.1f}{ratio}{s.mean_speed_mps:8.2f}{s.lateral_error_rms_m:9.3f}{s.lateral_error_max_m:9.3f}"
-            f"{clear}{s.collisions:6d}{s.plan_failures:6d}{s.solve_time_ms['median']:8.2f}{s.solve_time_ms['p95']:8.2f}{s.max_sideslip_deg:9.1f}"
-        )
-    return rows
-
-
 def _write_trace(result, path: Path) -> None:
     import numpy as np
 
@@ -229,6 +208,7 @@ def _write_trace(result, path: Path) -> None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from experiments.comparison import summary_table
     from experiments.plots import plot_comparison
     from experiments.scenario import load_scenario
     from nearlimit.envelope import envelope_preset
@@ -249,12 +229,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         envelope.beta,
         out,
     )
-    print("\n".join(_summary_rows([summary])))
+    print(summary_table([summary]))
     print(f"wrote {out / 'summary.json'}, {out / 'trace.csv'} and {len(figures)} figures in {out}")
     return 0
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    from experiments.comparison import summary_table
     from experiments.plots import plot_comparison
     from experiments.scenario import load_scenario
     from nearlimit.envelope import envelope_preset
@@ -279,7 +260,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         json.dumps([s.to_dict() for s in summaries], indent=2) + "\n"
     )
     print(f"{scenario.name}: QSS lap {qss.lap_time:.1f} s")
-    print("\n".join(_summary_rows(summaries)))
+    print(summary_table(summaries))
     print(
         f"wrote comparison.json, per-planner summaries and traces, and {len(figures)} figures in {out}"
     )

@@ -1,0 +1,88 @@
+"""Comparing planners on one scenario, as a library: what the CLI and the notebooks call."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from experiments.planners import make_planner
+from experiments.scenario import Scenario
+from nearlimit.envelope import envelope_preset
+from nearlimit.horizon import HorizonConfig
+from nearlimit.qss import SpeedProfile, qss_profile
+from sim.metrics import RunSummary, summarize
+from sim.runner import RunConfig, RunResult, run_closed_loop
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Runs of several planners on one scenario, with the QSS limit they are measured against."""
+
+    scenario: Scenario
+    results: dict[str, RunResult]
+    summaries: list[RunSummary]
+    qss: SpeedProfile
+    lateral_accel: float  # m/s^2, the envelope's beta at the scenario's mu
+
+
+def compare_planners(
+    scenario: Scenario,
+    planners: list[str],
+    envelope: str = "identified",
+    time_limit: float | None = None,
+    stitching: bool = True,
+    observers_for=None,
+) -> Comparison:
+    """Run each planner in closed loop on ``scenario`` (``observers_for(name)`` may give observers)."""
+    env = envelope_preset(envelope)
+    horizon = HorizonConfig()
+    config = RunConfig(
+        time_limit=time_limit or scenario.duration or 120.0, stitching=stitching, horizon=horizon
+    )
+    results, summaries = {}, []
+    for name in planners:
+        planner = make_planner(name, env, horizon)
+        observers = observers_for(name) if observers_for else ()
+        result = run_closed_loop(
+            planner,
+            scenario.path,
+            env,
+            scenario.mu,
+            scenario.start_speed,
+            scenario.obstacles,
+            config=config,
+            observers=observers,
+        )
+        results[name] = result
+        summaries.append(
+            summarize(result, scenario.name, name, env, scenario.mu, scenario.start_speed)
+        )
+    scaled = env.scaled(scenario.mu)
+    return Comparison(
+        scenario,
+        results,
+        summaries,
+        qss_profile(scenario.path, scaled, scenario.start_speed),
+        scaled.beta,
+    )
+
+
+def summary_table(summaries: list[RunSummary]) -> str:
+    """The comparison table (the paper's Table II and more) as fixed-width text."""
+    header = f"{'planner':<20}{'end':>10}{'lap s':>8}{'/QSS':>7}{'mean v':>8}{'lat RMS':>9}{'lat max':>9}{'clear m':>9}{'coll':>6}{'fail':>6}{'med ms':>8}{'p95 ms':>8}{'slip deg':>9}"
+    rows = [header]
+    for s in summaries:
+        ratio = (
+            f"{s.lap_time_ratio_to_qss:7.2f}"
+            if s.lap_time_ratio_to_qss is not None
+            else f"{'-':>7}"
+        )
+        clear = (
+            f"{s.min_obstacle_clearance_m:9.2f}"
+            if s.min_obstacle_clearance_m is not None
+            else f"{'-':>9}"
+        )
+        rows.append(
+            f"{s.planner:<20}{s.end_reason:>10}{s.sim_time_s:8.1f}{ratio}{s.mean_speed_mps:8.2f}{s.lateral_error_rms_m:9.3f}{s.lateral_error_max_m:9.3f}"
+            f"{clear}{s.collisions:6d}{s.plan_failures:6d}{s.solve_time_ms['median']:8.2f}{s.solve_time_ms['p95']:8.2f}{s.max_sideslip_deg:9.1f}"
+        )
+    return "\n".join(rows)
