@@ -11,7 +11,8 @@ Logged (entity paths):
   ``speed/v_max``, ``solver/envelope_usage`` (max over the plan of (u_x/alpha)^2 +
   (u_y/beta)^2, double-integrator plans), and a ``log`` text line for each failure or fallback.
 - Per controller step (sent as columns when the run ends, which keeps the overhead low):
-  ``world/car`` (the footprint outline, one strip per step) and ``world/trace``;
+  ``world/car`` (the footprint outline, one strip per step), ``world/trace`` and
+  ``world/target`` (the plan's position ``look_ahead`` s ahead, which the controller tracks);
   ``speed/vx``, ``speed/target``, ``errors/lateral``, ``steering/angle``, ``steering/rate``,
   ``tires/kappa/<wheel>``, ``tires/alpha/<wheel>``, ``tires/fz/<wheel>``.
 
@@ -72,12 +73,15 @@ class RerunObserver:
         obstacles: tuple[CircleObstacle, ...] = (),
         vehicle: VehicleParams | None = None,
         road_half_width: float = 3.5,
+        look_ahead: float = 0.2,
     ):
         self.rec = recording
         self.vehicle = vehicle or VehicleParams()
         self.plan_step = 0
         self._rows: list[tuple] = []
         self._outlines: list[np.ndarray] = []
+        self._targets: list[np.ndarray] = []
+        self.look_ahead = look_ahead
         self._log_static(path, obstacles, road_half_width)
 
     def _log_static(self, path: ReferencePath, obstacles, half_width: float) -> None:
@@ -102,6 +106,8 @@ class RerunObserver:
         x = record.state
         o = record.outputs
         _, _, v_target, _ = record.plan.sample(record.time)
+        target, _, _, _ = record.plan.sample(record.time + self.look_ahead)
+        self._targets.append(target)
         self._rows.append(
             (
                 record.time,
@@ -169,6 +175,11 @@ class RerunObserver:
             )
         self.rec.send_columns(
             "world/trace", indexes=[times], columns=rr.Points2D.columns(positions=rows[:, 1:3])
+        )
+        self.rec.send_columns(
+            "world/target",
+            indexes=[times],
+            columns=rr.Points2D.columns(positions=np.array(self._targets)),
         )
         outlines = np.array(self._outlines)
         self.rec.send_columns(

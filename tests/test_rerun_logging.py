@@ -73,7 +73,7 @@ def _scalars(chunks, entity):
 def test_recording_holds_the_expected_entities(logged_run):
     _, chunks, _, _ = logged_run
     paths = {c.entity_path for c in chunks}
-    expected = {"/world/reference", "/world/road_edges", "/world/obstacles", "/world/plan", "/world/reference_fit", "/world/car", "/world/trace",
+    expected = {"/world/reference", "/world/road_edges", "/world/obstacles", "/world/plan", "/world/reference_fit", "/world/car", "/world/trace", "/world/target",
                 "/speed/vx", "/speed/v_max", "/errors/lateral", "/steering/angle", "/steering/rate", "/tires/kappa/fl", "/tires/alpha/rr",
                 "/tires/fz/rl", "/solver/solve_time_ms", "/solver/iterations", "/solver/envelope_usage", "/solver/cost/speed"}  # fmt: skip
     assert expected <= paths
