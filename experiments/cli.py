@@ -135,7 +135,7 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: 
 
     envelope = envelope_preset(args.envelope)
     horizon = HorizonConfig()
-    planner = make_planner(planner_name, envelope, horizon)
+    planner = make_planner(planner_name, envelope, horizon, scenario)
     config = RunConfig(
         time_limit=args.time_limit or scenario.duration or 120.0,
         stitching=not args.no_stitching,
@@ -302,7 +302,9 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run one planner in closed loop on a scenario")
     _add_run_options(run)
     run.add_argument(
-        "--planner", default="nlp", help="nlp, nlp-converged, kinematic, kinematic-converged, scp"
+        "--planner",
+        default="nlp",
+        help="nlp, nlp-converged, kinematic, kinematic-converged, scp, qss-tracker",
     )
     run.add_argument(
         "--out", default="out/run", help="directory for summary.json, trace.csv and the figures"
@@ -314,7 +316,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_run_options(compare)
     compare.add_argument(
-        "--planners", nargs="+", default=["nlp", "scp", "kinematic"], help="planner names"
+        "--planners",
+        nargs="+",
+        default=["nlp", "scp", "kinematic", "qss-tracker"],
+        help="planner names",
     )
     compare.add_argument(
         "--out", default="out/compare", help="directory for the table, traces and figures"

@@ -40,7 +40,7 @@ def compare_planners(
     )
     results, summaries = {}, []
     for name in planners:
-        planner = make_planner(name, env, horizon)
+        planner = make_planner(name, env, horizon, scenario)
         observers = observers_for(name) if observers_for else ()
         result = run_closed_loop(
             planner,

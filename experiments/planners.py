@@ -12,8 +12,8 @@ AVAILABLE = {
     "kinematic": ("kinematic-bicycle", "realtime"),
     "kinematic-converged": ("kinematic-bicycle", "converged"),
     "scp": ("double-integrator", "scp"),
+    "qss-tracker": ("path", "qss"),
 }
-NOT_YET = {"qss-tracker": "the QSS-tracker baseline is not built yet"}
 
 
 class UnknownPlannerError(ValueError):
@@ -21,15 +21,19 @@ class UnknownPlannerError(ValueError):
 
 
 def make_planner(
-    name: str, envelope: AccelerationEnvelope, horizon: HorizonConfig | None = None
+    name: str, envelope: AccelerationEnvelope, horizon: HorizonConfig | None = None, scenario=None
 ) -> Planner:
-    """A planner by its command-line name."""
-    if name in NOT_YET:
-        raise UnknownPlannerError(
-            f"planner {name!r}: {NOT_YET[name]}; available: {', '.join(AVAILABLE)}"
-        )
+    """A planner by its command-line name; ``qss-tracker`` needs the scenario (its path)."""
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
+    if name == "qss-tracker":
+        if scenario is None:
+            raise UnknownPlannerError(
+                "planner 'qss-tracker' needs the scenario (it follows the reference path itself)"
+            )
+        from nearlimit.qss import QssTracker
+
+        return QssTracker(scenario.path, envelope.scaled(scenario.mu), name=name)
     if name == "scp":
         from planner_convex import ScpPlanner
 
