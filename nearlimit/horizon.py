@@ -189,3 +189,25 @@ def prepare_request(
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
     )
+
+
+def stage_speed_bounds(
+    request: PlanRequest, sigma: np.ndarray | None, braking_share: float = 0.8
+) -> np.ndarray:
+    """Per-stage speed targets (K,) for the states k = 1..K, m/s (beyond the paper, pitfall 4).
+
+    Without ``sigma`` every stage gets the paper's single v_max. With the predicted arc
+    lengths sigma (K+1,), stage k gets min(v_max0, w(sigma_k)), where v_max0 = v0 + a_max T is
+    the paper's acceleration bound and w is the request's speed limit sqrt(a_lat / |kappa|)
+    made reachable by braking at ``braking_share`` |a_min(v0)| (a backward pass over its
+    samples): the plan slows for a curve only when it has to, not as soon as the curve enters
+    the horizon.
+    """
+    if sigma is None:
+        return np.full(request.steps, request.v_max)
+    grid, limit = request.speed_limit_sigma, request.speed_limit.copy()
+    decel = braking_share * abs(request.a_min)
+    for i in range(len(grid) - 2, -1, -1):
+        limit[i] = min(limit[i], np.sqrt(limit[i + 1] ** 2 + 2 * decel * (grid[i + 1] - grid[i])))
+    v_accel = request.v0 + request.a_max * request.horizon
+    return np.minimum(v_accel, np.interp(sigma[1:], grid, limit))

@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from nearlimit.fallback import fallback_plan
-from nearlimit.horizon import HorizonConfig
+from nearlimit.horizon import HorizonConfig, stage_speed_bounds
 from nearlimit.models import DIU, KB, KBU
 from nearlimit.planning import DI, Plan, PlanRequest
 from planner_nlp.problem import (
@@ -69,6 +69,7 @@ class NlpSettings:
     accept_violation: float = 1e-2  # largest constraint violation of a real-time plan accepted
     obstacle_slots: int = 4
     obstacle_window: float = 15.0  # m, a stage sees obstacles within this arc length of it
+    stage_speed_bounds: bool = False  # per-stage v_max from the path's curvature (beyond the paper)
     max_steer: float = 0.6  # rad, bicycle steering bound (sim.vehicle.VehicleParams.max_steer)
     cg_to_front: float = 1.156  # m, l_f (bicycle)
     cg_to_rear: float = 1.423  # m, l_r (bicycle)
@@ -244,10 +245,11 @@ class NlpPlanner:
         lbx, ubx = self._variable_bounds(request)
         shifted = self._shifted_guess(request)
         guess = shifted or {"x0": self._rollout_guess(request, params)}
-        if request.obstacles:
+        if request.obstacles or self.settings.stage_speed_bounds:
             sigma = np.asarray(self._trajectory(guess["x0"], params))[
                 :, DI.S if self.model == "double-integrator" else KB.S
             ]
+            v_max = stage_speed_bounds(request, sigma if self.settings.stage_speed_bounds else None)
             params, _ = pack_parameters(
                 request,
                 self.layout,
@@ -255,6 +257,7 @@ class NlpPlanner:
                 self.settings.obstacle_slots,
                 sigma,
                 self.settings.obstacle_window,
+                v_max,
             )
             if shifted is None:
                 guess = {"x0": self._rollout_guess(request, params)}

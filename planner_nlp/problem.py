@@ -139,7 +139,7 @@ def build_problem(
 
     # Parameters: x0 (nx), v_max, env (alpha, beta, A (2x2), b (2)), knots, coeffs x, coeffs y, obstacles.
     p_x0 = ca.SX.sym("x0", nx)
-    p_vmax = ca.SX.sym("v_max")
+    p_vmax = ca.SX.sym("v_max", steps)  # speed target per stage (one value: the paper)
     p_env = ca.SX.sym("env", 8)
     p_knots = ca.SX.sym("knots", pieces + 1)
     p_cx = ca.SX.sym("cx", pieces * (order + 1))
@@ -185,7 +185,7 @@ def build_problem(
             value = c[0] + c[1] * px + c[2] * py + c[3] * px * px + c[4] * px * py + c[5] * py * py
             obstacle_rows.append(o_tol - p_mask[k * slots + j] * value)
         g_obs.append(ca.vertcat(*obstacle_rows) if obstacle_rows else ca.SX(0, 1))
-        residuals["speed"].append(np.sqrt(weights.speed) * (p_vmax - pv))
+        residuals["speed"].append(np.sqrt(weights.speed) * (p_vmax[k] - pv))
         residuals["x"].append(np.sqrt(weights.x) * (px - ref_x))
         residuals["y"].append(np.sqrt(weights.y) * (py - ref_y))
         residuals["obstacle"].append(np.sqrt(weights.obstacle) * o_tol)
@@ -210,8 +210,11 @@ def pack_parameters(
     slots: int,
     sigma: np.ndarray | None = None,
     window: float = np.inf,
+    v_max: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int]:
     """The parameter vector for ``request``; also returns how many obstacles were dropped.
+
+    ``v_max`` (K,) is the speed target of each stage (default: the request's single v_max).
 
     ``sigma`` (K+1,) is the predicted arc length of each state (warm start or first guess):
     with it, stage k sees obstacle j only within ``window`` m of it (:func:`obstacle_mask`)
@@ -236,7 +239,7 @@ def pack_parameters(
     params = np.concatenate(
         [
             x0,
-            [request.v_max],
+            v_max if v_max is not None else np.full(layout.steps, request.v_max),
             env_vec,
             knots,
             request.ref_x.coeffs.ravel(),

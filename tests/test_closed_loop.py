@@ -160,7 +160,15 @@ def test_unknown_planner_and_bad_scenario_are_clear_errors(tmp_path, capsys):
 
 
 def _constant_envelope():
-    return AccelerationEnvelope(alpha=9.0, beta=8.0, polygon_a=((2.0, 1.0), (2.0, -1.0)), polygon_b=(50.0, 50.0), a_min_coeffs=(-8.0,), a_max_coeffs=(3.0,), gamma=0.2)
+    return AccelerationEnvelope(
+        alpha=9.0,
+        beta=8.0,
+        polygon_a=((2.0, 1.0), (2.0, -1.0)),
+        polygon_b=(50.0, 50.0),
+        a_min_coeffs=(-8.0,),
+        a_max_coeffs=(3.0,),
+        gamma=0.2,
+    )
 
 
 def test_qss_tracker_reaches_sqrt_beta_r_in_the_circle_and_accelerates_in_closed_form():
@@ -176,8 +184,16 @@ def test_qss_tracker_reaches_sqrt_beta_r_in_the_circle_and_accelerates_in_closed
     assert plan.speed**2 == pytest.approx(25.0 + 6.0 * plan.sigma, rel=1e-3)
     # In the circle it holds sqrt(beta R).
     xy = path.position(150.0 + 30.0)
-    inside = prepare_request([xy[0], xy[1], float(path.heading_at(180.0)), np.sqrt(8.0 * 30.0), 0.0, 0.0], path, env, 1.0, s_hint=180.0)
-    assert tracker.plan(inside).speed[:5] == pytest.approx(np.full(5, np.sqrt(8.0 * 30.0)), rel=1e-3)
+    inside = prepare_request(
+        [xy[0], xy[1], float(path.heading_at(180.0)), np.sqrt(8.0 * 30.0), 0.0, 0.0],
+        path,
+        env,
+        1.0,
+        s_hint=180.0,
+    )
+    assert tracker.plan(inside).speed[:5] == pytest.approx(
+        np.full(5, np.sqrt(8.0 * 30.0)), rel=1e-3
+    )
     scaled = QssTracker(path, env, factor=0.95).plan(inside)
     assert scaled.speed[-1] == pytest.approx(0.95 * np.sqrt(8.0 * 30.0), rel=1e-2)
 

@@ -152,3 +152,21 @@ def test_non_finite_state_is_named():
         prepare_request(state, PATH, ENVELOPE, 1.0)
     with pytest.raises(ValueError, match="mu must be > 0"):
         prepare_request(_state_on_path(PATH, 20.0, 10.0), PATH, ENVELOPE, 0.0)
+
+
+def test_stage_speed_bounds_brake_in_time_for_the_curve_ahead():
+    from nearlimit.horizon import stage_speed_bounds
+
+    path = ReferencePath.from_segments([Straight(80.0), Arc(15.0, np.pi)])
+    request = prepare_request(_state_on_path(path, 20.0, 14.0), path, ENVELOPE, 1.0, s_hint=20.0)
+    assert np.all(stage_speed_bounds(request, None) == request.v_max)
+    sigma = np.linspace(0.0, 80.0, request.steps + 1)
+    bounds = stage_speed_bounds(request, sigma)
+    v_curve = np.sqrt(request.envelope.beta * 15.0)
+    decel = 0.8 * abs(request.a_min)
+    # Far from the curve the bound is the acceleration bound; it reaches v_curve at the curve
+    # (60 m ahead) and never asks for more braking than 0.8 |a_min|.
+    assert bounds[0] == pytest.approx(request.v0 + request.a_max * 3.0)
+    assert bounds[-1] == pytest.approx(v_curve, rel=1e-3)
+    # (on the stages, up to the linear interpolation between the speed-limit samples)
+    assert np.all(bounds[:-1] ** 2 <= (bounds[1:] ** 2 + 2 * decel * np.diff(sigma[1:])) * 1.01)
