@@ -127,20 +127,8 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: 
     ``rerun_file`` every step is logged to that Rerun recording (or spawned to a viewer)."""
     from tqdm import tqdm
 
-    from experiments.planners import make_planner
-    from nearlimit.envelope import envelope_preset
-    from nearlimit.horizon import HorizonConfig
-    from sim.metrics import summarize
-    from sim.runner import RunConfig, run_closed_loop
+    from experiments.comparison import run_planner
 
-    envelope = envelope_preset(args.envelope)
-    horizon = HorizonConfig()
-    planner = make_planner(planner_name, envelope, horizon, scenario)
-    config = RunConfig(
-        time_limit=args.time_limit or scenario.duration or 120.0,
-        stitching=not args.no_stitching,
-        horizon=horizon,
-    )
     observers, recording, observer = [], None, None
     if rerun_file is not None or getattr(args, "rerun_spawn", False):
         import rerun as rr
@@ -172,25 +160,20 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: 
         def progress(s: float) -> None:
             bar.update(max(round(s) - bar.n, 0))
 
-        result = run_closed_loop(
-            planner,
-            scenario.path,
-            envelope,
-            scenario.mu,
-            scenario.start_speed,
-            scenario.obstacles,
-            config=config,
-            progress=progress,
-            observers=observers,
+        result, summary = run_planner(
+            scenario,
+            planner_name,
+            args.envelope,
+            args.time_limit,
+            not args.no_stitching,
+            observers,
+            progress,
         )
     if observer is not None:
         observer.close()
         recording.disconnect()
         if rerun_file is not None:
             print(f"wrote the Rerun recording {rerun_file} (open it with: rerun {rerun_file})")
-    summary = summarize(
-        result, scenario.name, planner_name, envelope, scenario.mu, scenario.start_speed
-    )
     return result, summary
 
 

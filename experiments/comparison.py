@@ -24,6 +24,36 @@ class Comparison:
     lateral_accel: float  # m/s^2, the envelope's beta at the scenario's mu
 
 
+def run_planner(
+    scenario: Scenario,
+    name: str,
+    envelope: str = "identified",
+    time_limit: float | None = None,
+    stitching: bool = True,
+    observers=(),
+    progress=None,
+) -> tuple[RunResult, RunSummary]:
+    """One planner in closed loop on ``scenario``: the run and its summary."""
+    env = envelope_preset(envelope)
+    horizon = HorizonConfig()
+    config = RunConfig(
+        time_limit=time_limit or scenario.duration or 120.0, stitching=stitching, horizon=horizon
+    )
+    planner = make_planner(name, env, horizon, scenario)
+    result = run_closed_loop(
+        planner,
+        scenario.path,
+        env,
+        scenario.mu,
+        scenario.start_speed,
+        scenario.obstacles,
+        config=config,
+        observers=observers,
+        progress=progress,
+    )
+    return result, summarize(result, scenario.name, name, env, scenario.mu, scenario.start_speed)
+
+
 def compare_planners(
     scenario: Scenario,
     planners: list[str],
@@ -33,30 +63,14 @@ def compare_planners(
     observers_for=None,
 ) -> Comparison:
     """Run each planner in closed loop on ``scenario`` (``observers_for(name)`` may give observers)."""
-    env = envelope_preset(envelope)
-    horizon = HorizonConfig()
-    config = RunConfig(
-        time_limit=time_limit or scenario.duration or 120.0, stitching=stitching, horizon=horizon
-    )
     results, summaries = {}, []
     for name in planners:
-        planner = make_planner(name, env, horizon, scenario)
         observers = observers_for(name) if observers_for else ()
-        result = run_closed_loop(
-            planner,
-            scenario.path,
-            env,
-            scenario.mu,
-            scenario.start_speed,
-            scenario.obstacles,
-            config=config,
-            observers=observers,
+        results[name], summary = run_planner(
+            scenario, name, envelope, time_limit, stitching, observers
         )
-        results[name] = result
-        summaries.append(
-            summarize(result, scenario.name, name, env, scenario.mu, scenario.start_speed)
-        )
-    scaled = env.scaled(scenario.mu)
+        summaries.append(summary)
+    scaled = envelope_preset(envelope).scaled(scenario.mu)
     return Comparison(
         scenario,
         results,

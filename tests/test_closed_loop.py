@@ -80,8 +80,8 @@ def test_controller_tracks_a_constant_speed_straight_and_limits_steering_rate():
     assert np.max(np.abs(steers)) <= vehicle.max_steer
 
 
-def test_qss_reaches_sqrt_beta_r_in_a_circle_and_accelerates_as_the_closed_form():
-    env = AccelerationEnvelope(
+def _constant_envelope():
+    return AccelerationEnvelope(
         alpha=9.0,
         beta=8.0,
         polygon_a=((2.0, 1.0), (2.0, -1.0)),
@@ -90,6 +90,10 @@ def test_qss_reaches_sqrt_beta_r_in_a_circle_and_accelerates_as_the_closed_form(
         a_max_coeffs=(3.0,),
         gamma=0.2,
     )
+
+
+def test_qss_reaches_sqrt_beta_r_in_a_circle_and_accelerates_as_the_closed_form():
+    env = _constant_envelope()
     path = ReferencePath.from_segments([Straight(100.0), Arc(30.0, np.pi), Straight(10.0)])
     profile = qss_profile(path, env, start_speed=5.0, spacing=0.1)
     assert profile.speed_at(100.0 + 30.0 * np.pi / 2) == pytest.approx(
@@ -157,18 +161,6 @@ def test_unknown_planner_and_bad_scenario_are_clear_errors(tmp_path, capsys):
     assert "unknown planner 'nope'" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "missing.toml"), "--out", str(tmp_path)]) == 2
     assert "no such scenario file" in capsys.readouterr().err
-
-
-def _constant_envelope():
-    return AccelerationEnvelope(
-        alpha=9.0,
-        beta=8.0,
-        polygon_a=((2.0, 1.0), (2.0, -1.0)),
-        polygon_b=(50.0, 50.0),
-        a_min_coeffs=(-8.0,),
-        a_max_coeffs=(3.0,),
-        gamma=0.2,
-    )
 
 
 def test_qss_tracker_reaches_sqrt_beta_r_in_the_circle_and_accelerates_in_closed_form():
