@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from sim.identify import _DIRECTIONS, _UNIT, AccelerationSamples, EnvelopeFit, region_radius
+from sim.identify import _UNIT, AccelerationSamples, EnvelopeFit, region_radius
 
 
 def _hull_outline(points: np.ndarray) -> np.ndarray:
@@ -115,6 +115,3 @@ def plot_all(samples: AccelerationSamples, fit: EnvelopeFit, directory: Path) ->
         plot_polygon_approx(samples, fit, directory / "envelope_polygon_approx.png"),
         plot_alpha_beta(fit, directory / "envelope_alpha_beta.png"),
     ]
-
-
-__all__ = ["_DIRECTIONS", "plot_all"]

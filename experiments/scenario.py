@@ -14,8 +14,6 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from nearlimit.obstacles import CircleObstacle, footprint_clearance
 from nearlimit.path import Arc, BezierTurn, PathError, ReferencePath, Segment, Straight
 
@@ -218,8 +216,3 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{source}: not valid TOML: {err}") from None
     return parse_scenario(data, source=source, default_name=default_name)
-
-
-def obstacle_positions(scenario: Scenario) -> np.ndarray:
-    """Obstacle centres at t = 0, (n, 2) m."""
-    return np.array([[o.x, o.y] for o in scenario.obstacles]).reshape(-1, 2)
