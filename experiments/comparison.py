@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from experiments.planners import make_planner
+from experiments.planners import CONTROLLERS, make_controller, make_planner
 from experiments.scenario import Scenario
 from nearlimit.envelope import envelope_preset
 from nearlimit.horizon import HorizonConfig
 from nearlimit.qss import SpeedProfile, qss_profile
 from sim.metrics import RunSummary, summarize
 from sim.runner import RunConfig, RunResult, run_closed_loop
+from sim.vehicle import VehicleParams
 
 
 @dataclass(frozen=True)
@@ -32,14 +33,17 @@ def run_planner(
     stitching: bool = True,
     observers=(),
     progress=None,
+    controller: str = CONTROLLERS[0],
 ) -> tuple[RunResult, RunSummary]:
-    """One planner in closed loop on ``scenario``: the run and its summary."""
+    """One planner in closed loop on ``scenario`` through the named low-level controller:
+    the run and its summary."""
     env = envelope_preset(envelope)
     horizon = HorizonConfig()
     config = RunConfig(
         time_limit=time_limit or scenario.duration or 120.0, stitching=stitching, horizon=horizon
     )
     planner = make_planner(name, env, horizon, scenario)
+    vehicle = VehicleParams()
     result = run_closed_loop(
         planner,
         scenario.path,
@@ -47,6 +51,8 @@ def run_planner(
         scenario.mu,
         scenario.start_speed,
         scenario.obstacles,
+        vehicle=vehicle,
+        controller=make_controller(controller, vehicle, scenario.mu, config.control_period),
         config=config,
         observers=observers,
         progress=progress,
@@ -61,13 +67,14 @@ def compare_planners(
     time_limit: float | None = None,
     stitching: bool = True,
     observers_for=None,
+    controller: str = CONTROLLERS[0],
 ) -> Comparison:
     """Run each planner in closed loop on ``scenario`` (``observers_for(name)`` may give observers)."""
     results, summaries = {}, []
     for name in planners:
         observers = observers_for(name) if observers_for else ()
         results[name], summary = run_planner(
-            scenario, name, envelope, time_limit, stitching, observers
+            scenario, name, envelope, time_limit, stitching, observers, controller=controller
         )
         summaries.append(summary)
     scaled = envelope_preset(envelope).scaled(scenario.mu)

@@ -1,10 +1,14 @@
-"""Planners by name, as the command line and the experiments know them (DESIGN.md)."""
+"""Planners and low-level controllers by name, as the command line and the experiments know
+them (DESIGN.md)."""
 
 from __future__ import annotations
 
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.horizon import HorizonConfig
 from nearlimit.planning import Planner
+from sim.controller import PaperController
+from sim.stanley import StanleyController
+from sim.vehicle import VehicleParams
 
 AVAILABLE = {
     "nlp": ("double-integrator", "realtime"),
@@ -16,8 +20,21 @@ AVAILABLE = {
 }
 
 
+CONTROLLERS = ("stanley", "paper")  # the first is the default
+
+
 class UnknownPlannerError(ValueError):
-    """A planner name the command line does not know."""
+    """A planner or controller name the command line does not know."""
+
+
+def make_controller(name: str, vehicle: VehicleParams, mu: float, period: float):
+    """A low-level controller by name: ``stanley`` (:mod:`sim.stanley`) or ``paper``
+    (the paper's look-ahead PID, :mod:`sim.controller`)."""
+    if name == "stanley":
+        return StanleyController(vehicle, mu=mu, period=period)
+    if name == "paper":
+        return PaperController(vehicle, mu=mu, period=period)
+    raise UnknownPlannerError(f"unknown controller {name!r}; available: {', '.join(CONTROLLERS)}")
 
 
 def make_planner(

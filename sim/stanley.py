@@ -1,0 +1,211 @@
+"""A geometric path-tracking controller: Stanley at the centre of gravity, on the course angle,
+with a steady-state steering feed-forward and yaw-rate damping (beyond the paper).
+
+The plan's positions are tracked as a path (its speed by the shared :class:`SpeedLoop`):
+each new plan is turned into a smooth curve (:func:`plan_curve`), the CoG is projected on it,
+and the steering angle is
+
+    delta = delta_ss(kappa, v) + k_course * (theta_path - (psi + beta_ss))
+            - atan(k_lateral * e / (v_soft + v)) - k_i int(e) + k_yaw * (v kappa - r)
+
+with e the CoG's lateral offset to the left of the curve (m), theta_path the curve's heading
+at the projection, psi + beta the course angle (heading plus body sideslip, so the car's
+velocity, not its nose, is aligned with the path), kappa the curve's curvature
+``preview`` s ahead, and delta_ss the steady-state steering of the single-track model with
+the Magic Formula's axle curves: delta_ss = L kappa + alpha_f - alpha_r, where alpha_f and
+alpha_r are the slip angles at which each axle (static loads) delivers its share of
+m v^2 kappa (:class:`SteadyStateSteering`; in the linear range this is
+(L + K_us v^2) kappa with the understeer gradient K_us). Tracking at the CoG with the course
+angle avoids counting curvature twice, which a front-axle Stanley with an added L kappa does
+(DESIGN.md pitfall 7).
+
+Linearized around the path with a kinematic course response, the error dynamics are
+e'' + (v k_course / L) e' + (k_lateral v / L) e = 0 for small e: the defaults give a damping
+ratio 0.9-1.6 between 10 and 30 m/s. Gains were then chosen by a sweep on the paper's path
+with the qss-tracker plan (README "Tracking controller"); the integral removes the offset the
+feed-forward leaves (it ignores combined slip and roll dynamics). The steady-state sideslip,
+not the measured one, enters the course angle: feeding back the measured sideslip made the
+loop unstable above 20 m/s.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from nearlimit.path import PathError, ReferencePath
+from nearlimit.planning import Plan
+from sim.controller import LowLevelController, SpeedLoopGains
+from sim.plant import S
+from sim.tire import pure_lateral
+from sim.vehicle import VehicleParams
+
+logger = logging.getLogger(__name__)
+
+_MIN_STEP = 0.05  # m, plan points closer than this to the previous one are dropped
+_LEAD_IN = 5.0  # m, the curve is continued straight behind the plan's start and past its end
+
+
+@dataclass(frozen=True)
+class StanleyGains:
+    """Gains of :class:`StanleyController` (module docstring)."""
+
+    course_gain: float = 1.5  # rad per rad of course-angle error, k_course
+    lateral_gain: float = 2.5  # 1/s, k_lateral (Stanley's k)
+    softening_speed: float = 1.0  # m/s, v_soft
+    yaw_damping: float = 0.0  # s, k_yaw, rad of steering per rad/s of yaw-rate error (off:
+    # on the paper's lap 0.05 s raised the lateral RMS from 0.04 to 0.06 m, 0.3 s to 0.34 m)
+    lateral_integral_gain: float = 0.1  # rad per (m s), removes the steady-state offset
+    integral_limit: float = 0.5  # m s, anti-windup bound on the lateral integral
+    preview: float = 0.1  # s, the curvature feed-forward looks this far ahead
+    feed_forward: bool = True  # the steady-state steering delta_ss
+
+
+class SteadyStateSteering:
+    """delta_ss(kappa, v) = L kappa + alpha_f - alpha_r of the single-track model (module
+    docstring). Each axle's slip angle is where its two Magic Formula tires, loaded with the
+    static axle load plus the steady lateral load transfer of the roll springs, deliver the
+    axle's share of m a_y (a_y = v^2 kappa); beyond the axle's peak force it is held at the
+    peak's slip angle. Tables over a_y in [0, ``max_accel``] are built once."""
+
+    def __init__(
+        self,
+        vehicle: VehicleParams,
+        mu: float = 1.0,
+        max_accel: float = 15.0,  # m/s^2, top of the lateral-acceleration table
+        samples: int = 200,
+    ):
+        self.vehicle = vehicle
+        v = vehicle
+        roll_front = v.spring_front * v.track_front**2
+        roll_rear = v.spring_rear * v.track_rear**2
+        front_share = roll_front / (roll_front + roll_rear)
+        self.accel = np.linspace(0.0, max_accel, samples)
+        alpha = np.linspace(0.0, 0.3, 4 * samples)
+        self._slips = []
+        axles = (
+            (v.static_axle_loads()[0], front_share, v.track_front, v.cg_to_rear),
+            (v.static_axle_loads()[1], 1.0 - front_share, v.track_rear, v.cg_to_front),
+        )
+        for load, share, track, arm in axles:
+            transfer = v.mass * self.accel * v.cg_height * share / track  # N per wheel
+            inner = np.maximum(load / 2 - transfer, 0.0)[:, None]
+            outer = (load / 2 + transfer)[:, None]
+            # Turning left: the left (inner) wheel runs the tire file, the right (outer)
+            # wheel runs it mirrored (sim.plant), so its force is -F(-alpha).
+            force = pure_lateral(alpha, inner, v.tire, mu) - pure_lateral(-alpha, outer, v.tire, mu)
+            needed = v.mass * self.accel * arm / v.wheelbase
+            slips = np.empty(samples)
+            for i in range(samples):
+                peak = int(np.argmax(force[i]))
+                slips[i] = np.interp(needed[i], force[i, : peak + 1], alpha[: peak + 1])
+            self._slips.append(slips)
+
+    def _axle_slips(self, kappa, speed):
+        lateral_accel = np.asarray(speed) ** 2 * np.asarray(kappa)
+        size = np.abs(lateral_accel)
+        front = np.sign(lateral_accel) * np.interp(size, self.accel, self._slips[0])
+        rear = np.sign(lateral_accel) * np.interp(size, self.accel, self._slips[1])
+        return front, rear
+
+    def __call__(self, kappa, speed):
+        """Steering angle, rad, for curvature ``kappa`` (1/m, signed) at ``speed`` (m/s)."""
+        front, rear = self._axle_slips(kappa, speed)
+        return self.vehicle.wheelbase * np.asarray(kappa) + front - rear
+
+    def sideslip(self, kappa, speed):
+        """Steady-state body sideslip at the CoG, beta_ss = l_r kappa - alpha_r, rad."""
+        _, rear = self._axle_slips(kappa, speed)
+        return self.vehicle.cg_to_rear * np.asarray(kappa) - rear
+
+    def understeer_gradient(self) -> float:
+        """K_us = d(alpha_f - alpha_r) / d a_y at a_y = 0, rad per m/s^2: in the linear range
+        (m / L) (l_r / C_f - l_f / C_r)."""
+        return float((self._slips[0][1] - self._slips[1][1]) / self.accel[1])
+
+
+def plan_curve(plan: Plan) -> ReferencePath:
+    """The plan's positions as a smooth path (a smoothing cubic spline through them),
+    continued straight for 5 m behind its start and past its end so a car slightly behind
+    the plan still projects on it. A plan that hardly moves becomes a straight line along
+    its initial heading."""
+    xy = np.asarray(plan.xy, dtype=float)
+    keep = [0]
+    for i in range(1, len(xy)):
+        if np.hypot(*(xy[i] - xy[keep[-1]])) >= _MIN_STEP:
+            keep.append(i)
+    points = xy[keep]
+    if len(points) >= 3:
+        first = points[1] - points[0]
+        last = points[-1] - points[-2]
+        first, last = first / np.linalg.norm(first), last / np.linalg.norm(last)
+        points = np.vstack([points[0] - _LEAD_IN * first, points, points[-1] + _LEAD_IN * last])
+        try:
+            return ReferencePath.from_points(points, spacing=0.1)
+        except PathError as err:
+            logger.debug("plan curve: %s; tracking a straight line instead", err)
+    heading = float(plan.heading[0])
+    direction = np.array([np.cos(heading), np.sin(heading)])
+    line = xy[0] + np.outer(np.linspace(-_LEAD_IN, 2 * _LEAD_IN, 4), direction)
+    return ReferencePath.from_points(line, smoothing=0.0, spacing=0.1)
+
+
+class StanleyController(LowLevelController):
+    """The shared speed loop plus the Stanley steering law of the module docstring."""
+
+    name = "stanley"
+
+    def __init__(
+        self,
+        vehicle: VehicleParams,
+        mu: float = 1.0,
+        period: float = 0.01,
+        gains: StanleyGains = StanleyGains(),
+        speed: SpeedLoopGains | None = None,
+    ):
+        super().__init__(vehicle, mu, period, speed or SpeedLoopGains())
+        self.gains = gains
+        self.steady_state = SteadyStateSteering(vehicle, mu)
+        self._reset_lateral()
+
+    def _reset_lateral(self) -> None:
+        self._plan: Plan | None = None
+        self._curve: ReferencePath | None = None
+        self._s: float | None = None  # m, last projection on the curve (None: a new plan)
+        self.lateral_integral = 0.0  # m s, integral of the lateral offset
+
+    def curve(self, plan: Plan) -> ReferencePath:
+        """The tracked curve of ``plan`` (built once per plan)."""
+        if plan is not self._plan:
+            self._plan, self._curve, self._s = plan, plan_curve(plan), None
+        return self._curve
+
+    def lateral(self, state: np.ndarray, plan: Plan, time: float) -> tuple[float, float]:
+        """(steering angle before rate limiting, CoG lateral offset from the plan's path)."""
+        g = self.gains
+        curve = self.curve(plan)
+        if self._s is None:  # a new plan: start from its point at ``time`` (plans may loop)
+            chord = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(plan.xy, axis=0).T))])
+            self._s = _LEAD_IN + float(np.interp(time, plan.t, chord))
+        s, offset = curve.project(state[[S.X, S.Y]], s_hint=self._s, window=10.0)
+        self._s = float(s)
+        speed = max(float(state[S.VX]), 0.0)
+        kappa_here = float(curve.curvature_at(s))
+        sideslip = float(self.steady_state.sideslip(kappa_here, speed))
+        course_error = float(np.angle(np.exp(1j * (curve.heading_at(s) - state[S.PSI] - sideslip))))
+        kappa_ahead = float(curve.curvature_at(s + g.preview * speed))
+        g_i = g.integral_limit
+        self.lateral_integral = float(
+            np.clip(self.lateral_integral + offset * self.period, -g_i, g_i)
+        )
+        feed_forward = float(self.steady_state(kappa_ahead, speed)) if g.feed_forward else 0.0
+        steer = (
+            feed_forward
+            + g.course_gain * course_error
+            - np.arctan(g.lateral_gain * offset / (g.softening_speed + speed))
+            - g.lateral_integral_gain * self.lateral_integral
+            + g.yaw_damping * (speed * kappa_here - state[S.YAW_RATE])
+        )
+        return float(steer), float(offset)
