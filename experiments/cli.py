@@ -122,6 +122,18 @@ def _rerun_path(args: argparse.Namespace, planner_name: str, several: bool) -> P
     return path.with_name(f"{path.stem}_{planner_name}{path.suffix or '.rrd'}") if several else path
 
 
+def _setup(args: argparse.Namespace):
+    """The closed-loop :class:`~experiments.comparison.Setup` the run options ask for."""
+    from experiments.comparison import Setup
+
+    return Setup(
+        controller=args.controller,
+        stitching=not args.no_stitching,
+        friction_cap=not args.no_friction_cap,
+        stage_speed_bounds=not args.no_stage_speed_bounds,
+    )
+
+
 def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: Path | None = None):
     """One closed loop with a progress bar; returns (RunResult, RunSummary). With
     ``rerun_file`` every step is logged to that Rerun recording (or spawned to a viewer)."""
@@ -165,7 +177,7 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: 
             planner_name,
             args.envelope,
             args.time_limit,
-            not args.no_stitching,
+            _setup(args),
             observers,
             progress,
         )
@@ -250,7 +262,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_run_options(parser: argparse.ArgumentParser) -> None:
+def _add_run_options(parser: argparse.ArgumentParser, controllers: tuple[str, ...]) -> None:
     parser.add_argument(
         "scenario", help="built-in scenario (paper-lap, paper-obstacles) or a TOML file"
     )
@@ -275,15 +287,33 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="plan from the measured state (the paper's literal Algorithm 1)",
     )
+    parser.add_argument(
+        "--controller",
+        choices=controllers,
+        default=controllers[0],
+        help="low-level controller: stanley (geometric tracking, default) or paper (look-ahead PID)",
+    )
+    parser.add_argument(
+        "--no-friction-cap",
+        action="store_true",
+        help="let the speed loop command accelerations beyond the friction circle (the paper)",
+    )
+    parser.add_argument(
+        "--no-stage-speed-bounds",
+        action="store_true",
+        help="MPC planners: the paper's one v_max for the whole horizon, not one per stage",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from experiments.planners import CONTROLLERS
+
     parser = argparse.ArgumentParser(prog="nearlimit", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run one planner in closed loop on a scenario")
-    _add_run_options(run)
+    _add_run_options(run, CONTROLLERS)
     run.add_argument(
         "--planner",
         default="nlp",
@@ -297,7 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare = sub.add_parser(
         "compare", help="run several planners on one scenario and compare them"
     )
-    _add_run_options(compare)
+    _add_run_options(compare, CONTROLLERS)
     compare.add_argument(
         "--planners",
         nargs="+",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from experiments.planners import CONTROLLERS, make_controller, make_planner
 from experiments.scenario import Scenario
@@ -25,25 +25,56 @@ class Comparison:
     lateral_accel: float  # m/s^2, the envelope's beta at the scenario's mu
 
 
+@dataclass(frozen=True)
+class Setup:
+    """How the closed loop around a planner is set up. Each field is one departure from the
+    paper (README "Ablation"); the defaults are ours, :func:`paper_setup` is the paper's."""
+
+    controller: str = CONTROLLERS[0]  # low-level controller: stanley or paper
+    stitching: bool = True  # DESIGN.md pitfall 1
+    friction_cap: bool = True  # DESIGN.md pitfall 2, in the speed loop
+    stage_speed_bounds: bool = True  # DESIGN.md pitfall 4, in planner_nlp and planner_convex
+    horizon: HorizonConfig = field(default_factory=HorizonConfig)  # pitfalls 3 and 5
+
+
+def paper_setup() -> Setup:
+    """Algorithm 1 and section V as the paper reads: a quintic fit on [s0, s0 + v0 T],
+    kappa_max and v_max = sqrt(mu g / kappa_max) from the fit, plans from the measured state,
+    the look-ahead PID without a friction cap."""
+    return Setup(
+        controller="paper",
+        stitching=False,
+        friction_cap=False,
+        stage_speed_bounds=False,
+        horizon=HorizonConfig(
+            reference="poly", window="paper", kappa_source="fit", lateral_limit="paper"
+        ),
+    )
+
+
 def run_planner(
     scenario: Scenario,
     name: str,
     envelope: str = "identified",
     time_limit: float | None = None,
-    stitching: bool = True,
+    setup: Setup | None = None,
     observers=(),
     progress=None,
-    controller: str = CONTROLLERS[0],
 ) -> tuple[RunResult, RunSummary]:
-    """One planner in closed loop on ``scenario`` through the named low-level controller:
-    the run and its summary."""
+    """One planner in closed loop on ``scenario`` under ``setup`` (default: ours): the run
+    and its summary."""
+    setup = setup or Setup()
     env = envelope_preset(envelope)
-    horizon = HorizonConfig()
     config = RunConfig(
-        time_limit=time_limit or scenario.duration or 120.0, stitching=stitching, horizon=horizon
+        time_limit=time_limit or scenario.duration or 120.0,
+        stitching=setup.stitching,
+        horizon=setup.horizon,
     )
-    planner = make_planner(name, env, horizon, scenario)
+    planner = make_planner(name, env, setup.horizon, scenario, setup.stage_speed_bounds)
     vehicle = VehicleParams()
+    controller = make_controller(
+        setup.controller, vehicle, scenario.mu, config.control_period, setup.friction_cap
+    )
     result = run_closed_loop(
         planner,
         scenario.path,
@@ -52,7 +83,7 @@ def run_planner(
         scenario.start_speed,
         scenario.obstacles,
         vehicle=vehicle,
-        controller=make_controller(controller, vehicle, scenario.mu, config.control_period),
+        controller=controller,
         config=config,
         observers=observers,
         progress=progress,
@@ -65,17 +96,14 @@ def compare_planners(
     planners: list[str],
     envelope: str = "identified",
     time_limit: float | None = None,
-    stitching: bool = True,
+    setup: Setup | None = None,
     observers_for=None,
-    controller: str = CONTROLLERS[0],
 ) -> Comparison:
     """Run each planner in closed loop on ``scenario`` (``observers_for(name)`` may give observers)."""
     results, summaries = {}, []
     for name in planners:
         observers = observers_for(name) if observers_for else ()
-        results[name], summary = run_planner(
-            scenario, name, envelope, time_limit, stitching, observers, controller=controller
-        )
+        results[name], summary = run_planner(scenario, name, envelope, time_limit, setup, observers)
         summaries.append(summary)
     scaled = envelope_preset(envelope).scaled(scenario.mu)
     return Comparison(

@@ -3,12 +3,15 @@ them (DESIGN.md)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.horizon import HorizonConfig
 from nearlimit.planning import Planner
-from sim.controller import PaperController
-from sim.stanley import StanleyController
-from sim.vehicle import VehicleParams
+
+if TYPE_CHECKING:
+    from sim.controller import LowLevelController
+    from sim.vehicle import VehicleParams
 
 AVAILABLE = {
     "nlp": ("double-integrator", "realtime"),
@@ -27,20 +30,32 @@ class UnknownPlannerError(ValueError):
     """A planner or controller name the command line does not know."""
 
 
-def make_controller(name: str, vehicle: VehicleParams, mu: float, period: float):
+def make_controller(
+    name: str, vehicle: VehicleParams, mu: float, period: float, friction_cap: bool = True
+) -> LowLevelController:
     """A low-level controller by name: ``stanley`` (:mod:`sim.stanley`) or ``paper``
-    (the paper's look-ahead PID, :mod:`sim.controller`)."""
+    (the paper's look-ahead PID, :mod:`sim.controller`); ``friction_cap`` as
+    :class:`sim.controller.SpeedLoopGains`."""
+    from sim.controller import PaperController, SpeedLoopGains
+    from sim.stanley import StanleyController
+
+    speed = SpeedLoopGains(friction_cap=friction_cap)
     if name == "stanley":
-        return StanleyController(vehicle, mu=mu, period=period)
+        return StanleyController(vehicle, mu=mu, period=period, speed=speed)
     if name == "paper":
-        return PaperController(vehicle, mu=mu, period=period)
+        return PaperController(vehicle, mu=mu, period=period, speed=speed)
     raise UnknownPlannerError(f"unknown controller {name!r}; available: {', '.join(CONTROLLERS)}")
 
 
 def make_planner(
-    name: str, envelope: AccelerationEnvelope, horizon: HorizonConfig | None = None, scenario=None
+    name: str,
+    envelope: AccelerationEnvelope,
+    horizon: HorizonConfig | None = None,
+    scenario=None,
+    stage_speed_bounds: bool = True,
 ) -> Planner:
-    """A planner by its command-line name; ``qss-tracker`` needs the scenario (its path)."""
+    """A planner by its command-line name; ``qss-tracker`` needs the scenario (its path).
+    ``stage_speed_bounds`` turns on the per-stage v_max of the MPC planners (pitfall 4)."""
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
     if name == "qss-tracker":
@@ -52,10 +67,14 @@ def make_planner(
 
         return QssTracker(scenario.path, envelope.scaled(scenario.mu), name=name)
     if name == "scp":
-        from planner_convex import ScpPlanner
+        from planner_convex import ScpPlanner, ScpSettings
 
-        return ScpPlanner(gamma=envelope.gamma, horizon=horizon, name=name)
-    from planner_nlp import NlpPlanner
+        settings = ScpSettings(stage_speed_bounds=stage_speed_bounds)
+        return ScpPlanner(gamma=envelope.gamma, horizon=horizon, settings=settings, name=name)
+    from planner_nlp import NlpPlanner, NlpSettings
 
     model, mode = AVAILABLE[name]
-    return NlpPlanner(model=model, mode=mode, gamma=envelope.gamma, horizon=horizon, name=name)
+    settings = NlpSettings(stage_speed_bounds=stage_speed_bounds)
+    return NlpPlanner(
+        model=model, mode=mode, gamma=envelope.gamma, horizon=horizon, settings=settings, name=name
+    )

@@ -36,6 +36,7 @@ from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.obstacles import PlacedObstacle
 from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
+from nearlimit.qss import limited_speeds
 from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline
 
 GRAVITY = 9.81  # m/s^2
@@ -188,26 +189,35 @@ def prepare_request(
         obstacle_sigma=tuple(float(o.s - s0) for o in relevant),
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
+        lateral_accel=float(lateral_accel),
     )
 
 
 def stage_speed_bounds(
-    request: PlanRequest, sigma: np.ndarray | None, braking_share: float = 0.8
+    request: PlanRequest,
+    sigma: np.ndarray | None,
+    braking_share: float = 0.65,
+    speed_factor: float = 1.0,
 ) -> np.ndarray:
     """Per-stage speed targets (K,) for the states k = 1..K, m/s (beyond the paper, pitfall 4).
 
-    Without ``sigma`` every stage gets the paper's single v_max. With the predicted arc
-    lengths sigma (K+1,), stage k gets min(v_max0, w(sigma_k)), where v_max0 = v0 + a_max T is
-    the paper's acceleration bound and w is the request's speed limit sqrt(a_lat / |kappa|)
-    made reachable by braking at ``braking_share`` |a_min(v0)| (a backward pass over its
-    samples): the plan slows for a curve only when it has to, not as soon as the curve enters
-    the horizon.
+    Without ``sigma``, or when the request holds obstacles, every stage gets the paper's
+    single v_max. With the predicted arc lengths sigma (K+1,) on a clear road, stage k gets
+    the quasi-steady-state speed at sigma_k (:func:`nearlimit.qss.limited_speeds` over the
+    request's speed-limit samples): the lateral limit ``speed_factor`` sqrt(a_lat / |kappa|),
+    accelerating with what the friction ellipse leaves, braking at ``braking_share`` of
+    a_min(v) for the curves ahead, and at most the paper's v0 + a_max T. The plan slows for a
+    curve only when it has to, not as soon as the curve enters the horizon, and it is not
+    asked for speeds beyond reach (which it would trade for lateral error).
+
+    Why not near obstacles (measured, README "Ablation"): the bounds know the path's
+    curvature, not the swerve's; a car that reaches an obstacle at the path's limit speed
+    has no grip left to swerve, and on paper-obstacles it left the road after the first one.
     """
-    if sigma is None:
+    if sigma is None or request.obstacles:
         return np.full(request.steps, request.v_max)
-    grid, limit = request.speed_limit_sigma, request.speed_limit.copy()
-    decel = braking_share * abs(request.a_min)
-    for i in range(len(grid) - 2, -1, -1):
-        limit[i] = min(limit[i], np.sqrt(limit[i + 1] ** 2 + 2 * decel * (grid[i + 1] - grid[i])))
+    grid = request.speed_limit_sigma
+    limit = speed_factor * request.speed_limit
+    profile = limited_speeds(grid, limit, request.envelope, np.inf, braking_share)
     v_accel = request.v0 + request.a_max * request.horizon
-    return np.minimum(v_accel, np.interp(sigma[1:], grid, limit))
+    return np.minimum(v_accel, np.interp(sigma[1:], grid, profile))

@@ -32,6 +32,34 @@ class SpeedProfile:
         return np.interp(s, self.s, self.accel)
 
 
+def limited_speeds(
+    s: np.ndarray,
+    lateral_limit: np.ndarray,
+    envelope: AccelerationEnvelope,
+    start_speed: float,
+    braking_share: float = 1.0,
+) -> np.ndarray:
+    """The forward and backward passes of the module docstring on samples ``s`` (n,) m with
+    the lateral speed limit ``lateral_limit`` (n,) m/s = sqrt(beta / |kappa|): the speeds (n,),
+    m/s. Braking uses ``braking_share`` of a_min(v)."""
+    ds = np.diff(s)
+
+    def available(v, limit, bound, share):
+        lateral = np.minimum((v / limit) ** 2, 1.0)
+        ellipse = envelope.alpha * np.sqrt(1.0 - lateral**2)
+        return share * min(ellipse, abs(float(bound(v))))
+
+    v = np.array(lateral_limit, dtype=float)
+    v[0] = min(v[0], start_speed)
+    for i in range(len(s) - 1):
+        a = available(v[i], lateral_limit[i], envelope.a_max, 1.0)
+        v[i + 1] = min(v[i + 1], np.sqrt(v[i] ** 2 + 2 * a * ds[i]))
+    for i in range(len(s) - 2, -1, -1):
+        a = available(v[i + 1], lateral_limit[i + 1], envelope.a_min, braking_share)
+        v[i] = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * a * ds[i]))
+    return v
+
+
 def qss_profile(
     path: ReferencePath,
     envelope: AccelerationEnvelope,
@@ -41,25 +69,11 @@ def qss_profile(
 ) -> SpeedProfile:
     """QSS profile (module docstring); ``envelope`` already scaled to the road's mu."""
     s = np.linspace(0.0, path.length, max(int(path.length / spacing), 2) + 1)
-    ds = np.diff(s)
     kappa = np.abs(path.curvature_at(s))
     lateral_limit = np.minimum(np.sqrt(envelope.beta / np.maximum(kappa, 1e-9)), v_cap)
-
-    def available(v, k, bound):
-        lateral = np.minimum(v * v * k / envelope.beta, 1.0)
-        ellipse = envelope.alpha * np.sqrt(1.0 - lateral**2)
-        return min(ellipse, abs(float(bound(v))))
-
-    v = lateral_limit.copy()
-    v[0] = min(v[0], start_speed)
-    for i in range(len(s) - 1):
-        a = available(v[i], kappa[i], envelope.a_max)
-        v[i + 1] = min(v[i + 1], np.sqrt(v[i] ** 2 + 2 * a * ds[i]))
-    for i in range(len(s) - 2, -1, -1):
-        a = available(v[i + 1], kappa[i + 1], envelope.a_min)
-        v[i] = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * a * ds[i]))
+    v = limited_speeds(s, lateral_limit, envelope, start_speed)
     mean = np.maximum((v[1:] + v[:-1]) / 2, 1e-3)
-    lap = float(np.sum(ds / mean))
+    lap = float(np.sum(np.diff(s) / mean))
     accel = np.gradient(v**2 / 2, s)
     return SpeedProfile(s, v, accel, lap)
 

@@ -28,7 +28,7 @@ import cvxpy as cp
 import numpy as np
 
 from nearlimit.fallback import fallback_plan
-from nearlimit.horizon import HorizonConfig
+from nearlimit.horizon import HorizonConfig, stage_speed_bounds
 from nearlimit.planning import DI, Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from planner_convex.linearize import euler_jacobians, parabola_planes, reference_lines, rollout
@@ -38,15 +38,20 @@ logger = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class ScpSettings:
-    """SCP settings. Defaults measured on 120 recorded requests (README "planner_convex"):
-    trust weight 1 / 0.1 / 0.01 with 2 iterations gave a median cost gap to the converged
-    NLP of 8.8 % / 0.88 % / 0.25 %; 3 iterations with 0.01: 0.07 % at 1.5x the time."""
+    """SCP settings. Measured on 120 recorded requests (README "planner_convex"): trust
+    weight 1 / 0.1 / 0.01 with 2 iterations gave a median cost gap to the converged NLP of
+    8.8 % / 0.88 % / 0.25 %; 3 iterations with 0.01: 0.07 % at 1.5x the time. In closed
+    loop on paper-obstacles (Stanley, per-stage bounds) 0.01 and 0.1 hit the obstacle in
+    the 135 deg turn, 0.02, 0.03 and 0.05 cleared it by 0.97 / 0.90 / 0.46 m: the default
+    is 0.03."""
 
     max_iterations: int = 2
     tolerance: float = 1e-3  # m/s^2, stop when the controls change less than this
-    trust_weight: float = 0.01  # rho of the proximal term
+    trust_weight: float = 0.03  # rho of the proximal term
     obstacle_slots: int = 4
     obstacle_window: float = 15.0  # m, as planner_nlp
+    stage_speed_bounds: bool = True  # per-stage v_max from the path's curvature, as planner_nlp
+    stage_speed_factor: float = 0.95  # share of sqrt(a_lat / kappa) they allow, as planner_nlp
     weights: tuple[float, float, float, float, float] = (
         1.0,
         10.0,
@@ -89,7 +94,7 @@ class ScpPlanner:
             "B": [cp.Parameter((7, 2)) for _ in range(K)],
             "c": [cp.Parameter(7) for _ in range(K)],
             "ax": cp.Parameter(K), "bx": cp.Parameter(K), "ay": cp.Parameter(K), "by": cp.Parameter(K),
-            "v_max": cp.Parameter(),
+            "v_max": cp.Parameter(K),
             "inv_axes": cp.Parameter((K, 2), nonneg=True),
             "poly_a": cp.Parameter((2, 2)), "poly_b": cp.Parameter(2),
             "a_min": cp.Parameter(), "a_max": cp.Parameter(),
@@ -160,6 +165,12 @@ class ScpPlanner:
         p["g0"].value, p["gx"].value, p["gy"].value = g0, gx, gy
         p["x_bar"].value, p["u_bar"].value = states, controls
 
+    def speed_targets(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
+        """v_max per stage (K,), m/s: the request's one value, or per-stage bounds from the
+        rollout's arc lengths with ``stage_speed_bounds`` (as planner_nlp)."""
+        sigma = states[:, DI.S] if self.settings.stage_speed_bounds else None
+        return stage_speed_bounds(request, sigma, speed_factor=self.settings.stage_speed_factor)
+
     def nonlinear_cost(
         self, request: PlanRequest, states, controls, coefficients, mask
     ) -> dict[str, float]:
@@ -172,7 +183,9 @@ class ScpPlanner:
         values = mask * (c0 + c1 * X + c2 * Y + c3 * X * X + c4 * X * Y + c5 * Y * Y)
         slack = np.maximum(np.max(values, axis=1, initial=0.0), 0.0)
         return {
-            "speed": float(w_v * np.sum((request.v_max - nxt[:, DI.VX]) ** 2)),
+            "speed": float(
+                w_v * np.sum((self.speed_targets(request, states) - nxt[:, DI.VX]) ** 2)
+            ),
             "x": float(w_x * np.sum((nxt[:, DI.X] - px) ** 2)),
             "y": float(w_y * np.sum((nxt[:, DI.Y] - py) ** 2)),
             "obstacle": float(w_o * np.sum(slack**2)),
@@ -192,7 +205,6 @@ class ScpPlanner:
         p = self._p
         x0 = np.concatenate([request.state, [0.0]])
         p["x0"].value = x0
-        p["v_max"].value = request.v_max
         p["inv_axes"].value = np.tile([1.0 / env.alpha, 1.0 / env.beta], (self.steps, 1))
         p["poly_a"].value, p["poly_b"].value = env.polygon_matrix, env.polygon_rhs
         p["a_min"].value, p["a_max"].value = request.a_min, request.a_max
@@ -209,6 +221,7 @@ class ScpPlanner:
                 self.settings.obstacle_window,
             )
             self._set_parameters(request, states, controls, coefficients, mask, env)
+            p["v_max"].value = self.speed_targets(request, states)
             try:
                 with warnings.catch_warnings():
                     # CVXPY warns on an inaccurate solution; the status check below handles it.

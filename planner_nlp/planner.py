@@ -69,7 +69,8 @@ class NlpSettings:
     accept_violation: float = 1e-2  # largest constraint violation of a real-time plan accepted
     obstacle_slots: int = 4
     obstacle_window: float = 15.0  # m, a stage sees obstacles within this arc length of it
-    stage_speed_bounds: bool = False  # per-stage v_max from the path's curvature (beyond the paper)
+    stage_speed_bounds: bool = True  # per-stage v_max from the path's curvature (beyond the paper)
+    stage_speed_factor: float = 0.95  # share of sqrt(a_lat / kappa) the per-stage bounds allow
     max_steer: float = 0.6  # rad, bicycle steering bound (sim.vehicle.VehicleParams.max_steer)
     cg_to_front: float = 1.156  # m, l_f (bicycle)
     cg_to_rear: float = 1.423  # m, l_r (bicycle)
@@ -249,7 +250,11 @@ class NlpPlanner:
             sigma = np.asarray(self._trajectory(guess["x0"], params))[
                 :, DI.S if self.model == "double-integrator" else KB.S
             ]
-            v_max = stage_speed_bounds(request, sigma if self.settings.stage_speed_bounds else None)
+            v_max = stage_speed_bounds(
+                request,
+                sigma if self.settings.stage_speed_bounds else None,
+                speed_factor=self.settings.stage_speed_factor,
+            )
             params, _ = pack_parameters(
                 request,
                 self.layout,

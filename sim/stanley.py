@@ -58,7 +58,8 @@ class StanleyGains:
     yaw_damping: float = 0.0  # s, k_yaw, rad of steering per rad/s of yaw-rate error (off:
     # on the paper's lap 0.05 s raised the lateral RMS from 0.04 to 0.06 m, 0.3 s to 0.34 m)
     lateral_integral_gain: float = 0.1  # rad per (m s), removes the steady-state offset
-    integral_limit: float = 0.5  # m s, anti-windup bound on the lateral integral
+    integral_limit: float = 0.1  # m s, anti-windup bound on the lateral integral (0.5: the
+    # integral wound up in the curves and held 0.2 m offsets on the straights after them)
     preview: float = 0.1  # s, the curvature feed-forward looks this far ahead
     feed_forward: bool = True  # the steady-state steering delta_ss
 

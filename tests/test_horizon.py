@@ -154,19 +154,40 @@ def test_non_finite_state_is_named():
         prepare_request(_state_on_path(PATH, 20.0, 10.0), PATH, ENVELOPE, 0.0)
 
 
-def test_stage_speed_bounds_brake_in_time_for_the_curve_ahead():
+def test_stage_speed_bounds_follow_the_qss_profile_and_brake_in_time_for_the_curve():
     from nearlimit.horizon import stage_speed_bounds
+    from nearlimit.qss import qss_profile
 
     path = ReferencePath.from_segments([Straight(80.0), Arc(15.0, np.pi)])
     request = prepare_request(_state_on_path(path, 20.0, 14.0), path, ENVELOPE, 1.0, s_hint=20.0)
     assert np.all(stage_speed_bounds(request, None) == request.v_max)
     sigma = np.linspace(0.0, 80.0, request.steps + 1)
+    v_accel = request.v0 + request.a_max * request.horizon
+    # With full braking the bounds are the QSS profile of the whole path (an independent
+    # computation over 0.1 m samples), capped by the paper's v0 + a_max T, up to the
+    # request's speed-limit samples: the curve may start up to one sample early, never late.
+    full = stage_speed_bounds(request, sigma, braking_share=1.0)
+    qss = qss_profile(path, request.envelope, start_speed=np.inf, spacing=0.1)
+    spacing = request.speed_limit_sigma[1]
+    upper = np.minimum(v_accel, qss.speed_at(request.s0 + sigma[1:]))
+    lower = np.minimum(v_accel, qss.speed_at(request.s0 + sigma[1:] + spacing))
+    assert np.all(full <= upper * 1.001) and np.all(full >= lower * 0.999)
+    # The default keeps 35 % of the braking grip: it reaches the curve speed at the curve
+    # (60 m ahead) and never asks for more than 0.65 |a_min(v)| between stages.
     bounds = stage_speed_bounds(request, sigma)
-    v_curve = np.sqrt(request.envelope.beta * 15.0)
-    decel = 0.8 * abs(request.a_min)
-    # Far from the curve the bound is the acceleration bound; it reaches v_curve at the curve
-    # (60 m ahead) and never asks for more braking than 0.8 |a_min|.
-    assert bounds[0] == pytest.approx(request.v0 + request.a_max * 3.0)
-    assert bounds[-1] == pytest.approx(v_curve, rel=1e-3)
-    # (on the stages, up to the linear interpolation between the speed-limit samples)
+    assert bounds[-1] == pytest.approx(np.sqrt(request.envelope.beta * 15.0), rel=1e-3)
+    assert np.all(bounds <= full + 1e-9) and np.all(bounds <= v_accel + 1e-9)
+    decel = 0.65 * np.abs(request.envelope.a_min(bounds[:-1]))
     assert np.all(bounds[:-1] ** 2 <= (bounds[1:] ** 2 + 2 * decel * np.diff(sigma[1:])) * 1.01)
+
+
+def test_stage_speed_bounds_fall_back_to_the_paper_bound_near_obstacles():
+    from nearlimit.horizon import stage_speed_bounds
+
+    path = ReferencePath.from_segments([Straight(80.0), Arc(15.0, np.pi)])
+    obstacle = place_obstacle(CircleObstacle(*path.position(50.0), 1.0), path)
+    request = prepare_request(
+        _state_on_path(path, 20.0, 14.0), path, ENVELOPE, 1.0, (obstacle,), s_hint=20.0
+    )
+    sigma = np.linspace(0.0, 80.0, request.steps + 1)
+    assert np.all(stage_speed_bounds(request, sigma) == request.v_max)

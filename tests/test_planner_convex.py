@@ -16,7 +16,7 @@ from nearlimit.obstacles import CircleObstacle, bounding_parabola, place_obstacl
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from planner_convex import ScpPlanner, ScpSettings
 from planner_convex.linearize import parabola_planes
-from planner_nlp import NlpPlanner
+from planner_nlp import NlpPlanner, NlpSettings
 
 ENV = identified_envelope()
 PAPER = paper_path()
@@ -97,9 +97,14 @@ def test_linearized_parabola_is_conservative(centre, radius, heading, side, at, 
 
 
 def test_iterated_to_tolerance_the_scp_meets_the_converged_nlp():
+    # The paper's single v_max: per-stage targets depend on each planner's own first guess.
     request = _request(PAPER, 90.0, 12.0)
-    reference = NlpPlanner(mode="converged", gamma=ENV.gamma).plan(request)
-    tight = ScpPlanner(gamma=ENV.gamma, settings=ScpSettings(max_iterations=60, tolerance=1e-7))
+    paper_targets = NlpSettings(stage_speed_bounds=False)
+    reference = NlpPlanner(mode="converged", gamma=ENV.gamma, settings=paper_targets).plan(request)
+    tight = ScpPlanner(
+        gamma=ENV.gamma,
+        settings=ScpSettings(max_iterations=60, tolerance=1e-7, stage_speed_bounds=False),
+    )
     plan = tight.plan(request)
     assert plan.success and reference.success
     assert np.max(np.hypot(*(plan.xy - reference.xy).T)) <= 0.05
