@@ -128,7 +128,9 @@ class SteadyStateSteering:
 
 
 def plan_curve(plan: Plan) -> ReferencePath:
-    """The plan's positions as a smooth path (a smoothing cubic spline through them),
+    """The plan's positions as a smooth path (a smoothing cubic spline, about 1 cm RMS: with
+    1 mm the spline follows the MPC plans' wiggles into the curvature feed-forward and the
+    double-integrator planner's lateral error on the paper's lap grew from 0.08 to 0.14 m),
     continued straight for 5 m behind its start and past its end so a car slightly behind
     the plan still projects on it. A plan that hardly moves becomes a straight line along
     its initial heading."""

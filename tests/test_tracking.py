@@ -1,0 +1,111 @@
+"""The geometric tracking controller (sim.stanley) against closed forms and the plant."""
+
+import numpy as np
+import pytest
+
+from nearlimit.planning import Plan
+from sim.plant import Plant, S
+from sim.stanley import StanleyController, SteadyStateSteering, plan_curve
+from sim.tire import cornering_stiffness
+from sim.vehicle import VehicleParams
+
+VEHICLE = VehicleParams()
+PERIOD = 0.01  # s
+
+
+def _circle_plan(radius: float, speed: float, duration: float = 40.0) -> Plan:
+    """A constant-speed plan on the circle of ``radius`` centred at (0, radius), from (0, 0)."""
+    t = np.arange(0.0, duration + 1e-9, 0.2)
+    angle = speed * t / radius
+    return Plan(
+        t=t, xy=np.column_stack([radius * np.sin(angle), radius * (1 - np.cos(angle))]),
+        heading=angle, speed=np.full_like(t, speed), accel=np.zeros(len(t) - 1), sigma=speed * t,
+        states=np.zeros((len(t), 0)), controls=np.zeros((len(t) - 1, 0)), model="path",
+        success=True, status="test",
+    )  # fmt: skip
+
+
+def _drive(controller, plan: Plan, state: np.ndarray, steps: int):
+    plant = Plant(VEHICLE)
+    states, steers = [], []
+    for k in range(steps):
+        out = controller.step(state, plan, k * PERIOD)
+        steers.append(out.inputs[-1])
+        state = plant.step(state, out.inputs, round(PERIOD / 1e-3))
+        states.append(state)
+    return np.array(states), np.array(steers)
+
+
+@pytest.mark.parametrize(
+    ("radius", "speed"),
+    [(40.0, 12.0), (20.0, 12.0), (100.0, 25.0)],  # 3.6, 7.2 (88 % of beta), 6.3 m/s^2
+)
+def test_stanley_on_a_circle_converges_under_5_cm_and_keeps_the_steering_rate(radius, speed):
+    controller = StanleyController(VEHICLE, period=PERIOD)
+    start = Plant(VEHICLE).rolling_state(speed, y=0.3)  # 0.3 m inside the circle
+    states, steers = _drive(controller, _circle_plan(radius, speed), start, 2000)
+    # Lateral error from the geometry (distance to the centre), not the controller's own.
+    error = np.hypot(states[:, S.X], states[:, S.Y] - radius) - radius
+    assert np.max(np.abs(error[-500:])) < 0.05
+    assert states[-1, S.VX] == pytest.approx(speed, abs=0.2)
+    rates = np.abs(np.diff(np.concatenate([[0.0], steers]))) / PERIOD
+    assert np.max(rates) <= VEHICLE.max_steer_rate + 1e-9
+    assert np.max(np.abs(steers)) <= VEHICLE.max_steer
+
+
+def test_steady_state_steering_has_the_closed_form_understeer_gradient():
+    steering = SteadyStateSteering(VEHICLE)
+    front, rear = VEHICLE.static_axle_loads()
+    c_front = 2 * cornering_stiffness(front / 2, VEHICLE.tire)  # 4.E25, per axle
+    c_rear = 2 * cornering_stiffness(rear / 2, VEHICLE.tire)
+    k_us = (
+        VEHICLE.mass
+        / VEHICLE.wheelbase
+        * (VEHICLE.cg_to_rear / c_front - VEHICLE.cg_to_front / c_rear)
+    )
+    assert steering.understeer_gradient() == pytest.approx(k_us, rel=0.03)
+    # In the linear range delta_ss = (L + K_us v^2) kappa, and it is odd in kappa.
+    kappa, speed = 0.01, 8.0  # 0.64 m/s^2
+    expected = (VEHICLE.wheelbase + k_us * speed**2) * kappa
+    assert steering(kappa, speed) == pytest.approx(expected, rel=0.01)
+    assert steering(-kappa, speed) == pytest.approx(-steering(kappa, speed), rel=1e-12)
+    # Near the limit the axles need more slip than the linear law.
+    assert steering(1 / 20, 12.0) - VEHICLE.wheelbase / 20 > k_us * 12.0**2 / 20
+
+
+def test_steady_state_steering_matches_the_plant_on_a_circle():
+    """The 9-DoF car settled on R = 40 m at 12 m/s (3.6 m/s^2) steers within 5 % of
+    delta_ss: the feed-forward is the plant's own steady state, the feedback only trims."""
+    controller = StanleyController(VEHICLE, period=PERIOD)
+    start = Plant(VEHICLE).rolling_state(12.0)
+    states, steers = _drive(controller, _circle_plan(40.0, 12.0), start, 2000)
+    settled = float(np.mean(steers[-200:]))
+    assert settled == pytest.approx(controller.steady_state(1 / 40, states[-1, S.VX]), rel=0.05)
+
+
+def test_plan_curve_passes_through_the_plan_and_continues_behind_it():
+    plan = _circle_plan(30.0, 10.0, duration=3.0)
+    curve = plan_curve(plan)
+    s, offset = curve.project(plan.xy)
+    # Within 1 cm inside, 2.5 cm at the ends, where the straight lead-in joins the circle.
+    assert np.max(np.abs(offset[3:-3])) < 0.01 and np.max(np.abs(offset)) < 0.025
+    assert np.all(np.diff(s) > 0)
+    assert curve.curvature_at(s[len(s) // 2]) == pytest.approx(
+        1 / 30, rel=0.05
+    )  # smoothing: -3.5 %
+    # A car 2 m behind the plan's start still projects on the curve, on its lead-in (which
+    # continues the first chord: 1 degree off the circle's tangent here, 3 cm at 2 m).
+    behind_s, behind_offset = curve.project(np.array([-2.0, 0.1]))
+    assert 0 < behind_s < s[0] and behind_offset == pytest.approx(0.1, abs=0.03)
+
+
+def test_a_plan_that_does_not_move_is_tracked_as_a_line_along_its_heading():
+    t = np.linspace(0.0, 3.0, 16)
+    plan = Plan(
+        t=t, xy=np.tile([5.0, 2.0], (16, 1)), heading=np.full(16, np.pi / 2), speed=np.zeros(16),
+        accel=np.zeros(15), sigma=np.zeros(16), states=np.zeros((16, 0)),
+        controls=np.zeros((15, 0)), model="path", success=False, status="test",
+    )  # fmt: skip
+    curve = plan_curve(plan)
+    _, offset = curve.project(np.array([4.0, 3.0]))  # 1 m to the left of a line heading +y
+    assert offset == pytest.approx(1.0, abs=1e-6)
