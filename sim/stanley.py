@@ -144,7 +144,8 @@ def plan_curve(plan: Plan) -> ReferencePath:
         first = points[1] - points[0]
         last = points[-1] - points[-2]
         first, last = first / np.linalg.norm(first), last / np.linalg.norm(last)
-        points = np.vstack([points[0] - _LEAD_IN * first, points, points[-1] + _LEAD_IN * last])
+        lead = np.linspace(_LEAD_IN, 0.0, 4, endpoint=False)[:, None]  # 5, 3.75, 2.5, 1.25 m
+        points = np.vstack([points[0] - lead * first, points, points[-1] + lead[::-1] * last])
         try:
             return ReferencePath.from_points(points, spacing=0.1)
         except PathError as err:

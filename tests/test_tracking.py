@@ -93,10 +93,12 @@ def test_plan_curve_passes_through_the_plan_and_continues_behind_it():
     assert curve.curvature_at(s[len(s) // 2]) == pytest.approx(
         1 / 30, rel=0.05
     )  # smoothing: -3.5 %
-    # A car 2 m behind the plan's start still projects on the curve, on its lead-in (which
-    # continues the first chord: 1 degree off the circle's tangent here, 3 cm at 2 m).
+    # A car 2 m behind the plan's start still projects on the curve, on its lead-in, which
+    # continues the first chord (turned by half the chord's angle from the circle's tangent).
+    chord_angle = np.arctan2(*(plan.xy[1] - plan.xy[0])[::-1])
     behind_s, behind_offset = curve.project(np.array([-2.0, 0.1]))
-    assert 0 < behind_s < s[0] and behind_offset == pytest.approx(0.1, abs=0.03)
+    expected = 0.1 * np.cos(chord_angle) + 2.0 * np.sin(chord_angle)
+    assert 0 < behind_s < s[0] and behind_offset == pytest.approx(expected, abs=0.01)
 
 
 def test_a_plan_that_does_not_move_is_tracked_as_a_line_along_its_heading():
