@@ -71,6 +71,8 @@ class NlpSettings:
     obstacle_window: float = 15.0  # m, a stage sees obstacles within this arc length of it
     stage_speed_bounds: bool = True  # per-stage v_max from the path's curvature (beyond the paper)
     stage_speed_factor: float = 0.95  # share of sqrt(a_lat / kappa) the per-stage bounds allow
+    lateral_steer_bound: bool = True  # bicycle: v_k^2 tan(delta_k) / L <= beta at the first
+    # guess's speeds (beyond the paper: without it the bicycle plans swerves the car cannot drive)
     max_steer: float = 0.6  # rad, bicycle steering bound (sim.vehicle.VehicleParams.max_steer)
     cg_to_front: float = 1.156  # m, l_f (bicycle)
     cg_to_rear: float = 1.423  # m, l_r (bicycle)
@@ -168,7 +170,11 @@ class NlpPlanner:
                 upper.append(np.full(rows * layout.steps, np.inf))
         return np.concatenate(lower), np.concatenate(upper)
 
-    def _variable_bounds(self, request: PlanRequest) -> tuple[np.ndarray, np.ndarray]:
+    def _variable_bounds(
+        self, request: PlanRequest, speeds: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds on w. ``speeds`` (K,) m/s, the bicycle's predicted speed at each stage, bound
+        its steering with ``lateral_steer_bound``: v_k^2 tan(delta_k) / L <= beta."""
         layout = self.layout
         u_lo = np.full((layout.steps, layout.nu), -np.inf)
         u_hi = np.full((layout.steps, layout.nu), np.inf)
@@ -177,10 +183,12 @@ class NlpPlanner:
             u_lo[:, DIU.UX], u_hi[:, DIU.UX] = a_min, a_max
         else:
             u_lo[:, KBU.A], u_hi[:, KBU.A] = a_min, a_max
-            u_lo[:, KBU.DELTA], u_hi[:, KBU.DELTA] = (
-                -self.settings.max_steer,
-                self.settings.max_steer,
-            )
+            steer = np.full(layout.steps, self.settings.max_steer)
+            if self.settings.lateral_steer_bound and speeds is not None:
+                wheelbase = self.settings.cg_to_front + self.settings.cg_to_rear
+                lateral = wheelbase * request.envelope.beta / np.maximum(speeds, 1.0) ** 2
+                steer = np.minimum(steer, np.arctan(lateral))
+            u_lo[:, KBU.DELTA], u_hi[:, KBU.DELTA] = -steer, steer
         sl_lo = np.zeros((layout.steps, len(SLACKS)))
         sl_hi = np.full((layout.steps, len(SLACKS)), np.inf)
         return layout.join_w(u_lo, sl_lo), layout.join_w(u_hi, sl_hi)
@@ -266,6 +274,9 @@ class NlpPlanner:
             )
             if shifted is None:
                 guess = {"x0": self._rollout_guess(request, params)}
+        if self.model == "kinematic-bicycle" and self.settings.lateral_steer_bound:
+            speeds = np.asarray(self._trajectory(guess["x0"], params))[:-1, KB.V]
+            lbx, ubx = self._variable_bounds(request, speeds)
         try:
             if self.mode == "converged":
                 solver = self._warm_solver if shifted else self._solver
