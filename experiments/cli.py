@@ -262,6 +262,20 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_ablation(args: argparse.Namespace) -> int:
+    from experiments.ablation import ablation_table, rows_to_json, run_ablation
+
+    rows = run_ablation(args.planners, args.workers)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = ablation_table(rows)
+    (out / "ablation.json").write_text(json.dumps(rows_to_json(rows), indent=2) + "\n")
+    (out / "ablation.md").write_text(table + "\n")
+    print(table)
+    print(f"wrote ablation.json and ablation.md in {out}")
+    return 0
+
+
 def _add_run_options(parser: argparse.ArgumentParser, controllers: tuple[str, ...]) -> None:
     parser.add_argument(
         "scenario", help="built-in scenario (paper-lap, paper-obstacles) or a TOML file"
@@ -338,6 +352,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", default="out/compare", help="directory for the table, traces and figures"
     )
     compare.set_defaults(func=_cmd_compare)
+
+    ablation = sub.add_parser(
+        "ablation",
+        help="from the paper's algorithm to our defaults, one change at a time (README)",
+    )
+    ablation.add_argument("--planners", nargs="+", default=["nlp", "scp"], help="planner names")
+    ablation.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ablation.add_argument("--out", default="out/ablation", help="directory for the table")
+    ablation.set_defaults(func=_cmd_ablation)
 
     bench = sub.add_parser("bench", help="benchmark the plant and the planners")
     bench.add_argument("--json", metavar="FILE", help="write the benchmark report as JSON")

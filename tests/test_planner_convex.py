@@ -130,3 +130,33 @@ def test_failed_subproblem_falls_back_without_raising(monkeypatch):
     assert not plan.success and plan.fallback and "injected" in plan.message
     bad = replace(_request(PAPER, 20.0, 12.0), state=np.array([np.nan, 0, 0, 10.0, 0, 0]))
     assert not planner.plan(bad).success
+
+
+CURVE_AHEAD = ReferencePath.from_segments([Straight(25.0), Arc(20.0, np.pi)])
+
+
+@pytest.mark.parametrize("make", ["nlp", "scp"])
+def test_per_stage_speed_targets_accelerate_until_the_curve_asks_to_brake(make):
+    """Pitfall 4: with the paper's one v_max the plan never exceeds the curve's speed on the
+    straight before it; with per-stage targets it accelerates, and still reaches the curve
+    at its speed 0.95 sqrt(beta R) (both planners share the targets). Solved to convergence:
+    this tests the problem, not the real-time iteration caps. The NLP takes the targets from
+    its first guess, so it solves twice, as in closed loop where the guess is the last plan."""
+
+    def planner(stage):
+        if make == "nlp":
+            settings = NlpSettings(stage_speed_bounds=stage)
+            return NlpPlanner(mode="converged", gamma=ENV.gamma, settings=settings)
+        settings = ScpSettings(stage_speed_bounds=stage, max_iterations=30, tolerance=1e-6)
+        return ScpPlanner(gamma=ENV.gamma, settings=settings)
+
+    request = _request(CURVE_AHEAD, 0.0, 10.0)
+    staged_planner = planner(True)
+    staged_planner.plan(request)
+    paper, staged = planner(False).plan(request), staged_planner.plan(request)
+    assert paper.success and staged.success
+    assert np.max(paper.speed) <= request.v_max + 0.2
+    assert np.max(staged.speed) >= request.v_max + 1.0
+    v_curve = 0.95 * np.sqrt(request.envelope.beta * 20.0)
+    in_curve = staged.sigma + request.s0 >= 25.0
+    assert np.all(staged.speed[in_curve] <= v_curve + 0.5)
