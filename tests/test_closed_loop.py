@@ -1,5 +1,6 @@
 """Low-level control, the QSS limit and short closed loops through the command line."""
 
+import itertools
 import json
 from dataclasses import replace
 
@@ -17,6 +18,7 @@ from sim.controller import PaperController
 from sim.metrics import summarize
 from sim.plant import Plant, S
 from sim.runner import RunConfig, run_closed_loop
+from sim.stanley import StanleyController
 from sim.vehicle import VehicleParams
 
 ENV = identified_envelope()
@@ -63,21 +65,53 @@ def _straight_plan(speed: float, y: float, t0: float, duration: float = 30.0) ->
     )  # fmt: skip
 
 
-def test_controller_tracks_a_constant_speed_straight_and_limits_steering_rate():
+@pytest.mark.parametrize("controller", [PaperController, StanleyController])
+def test_controller_tracks_a_constant_speed_straight_and_limits_steering_rate(controller):
     vehicle = VehicleParams()
     plant = Plant(vehicle)
-    controller = PaperController(vehicle)
+    control = controller(vehicle)
     plan = _straight_plan(15.0, 1.0, 0.0)  # 1 m to the left of the car's start
     state = plant.rolling_state(14.0)
     steers = []
     for k in range(1500):
-        out = controller.step(state, plan, k * 0.01)
+        out = control.step(state, plan, k * 0.01)
         steers.append(out.inputs[-1])
         state = plant.step(state, out.inputs, 10)
     assert state[S.Y] == pytest.approx(1.0, abs=0.05)
     assert state[S.VX] == pytest.approx(15.0, abs=0.1)
     assert np.max(np.abs(np.diff(steers))) <= vehicle.max_steer_rate * 0.01 + 1e-12
     assert np.max(np.abs(steers)) <= vehicle.max_steer
+
+
+def test_run_options_reach_the_closed_loop_setup():
+    from experiments.cli import _setup, build_parser
+    from experiments.comparison import Setup
+
+    parse = build_parser().parse_args
+    assert _setup(parse(["run", "paper-lap"])) == Setup()
+    flags = ["--controller", "paper", "--no-stitching", "--no-friction-cap"]
+    paper = _setup(parse(["run", "paper-lap", *flags, "--no-stage-speed-bounds"]))
+    assert paper == Setup(
+        controller="paper", stitching=False, friction_cap=False, stage_speed_bounds=False
+    )
+
+
+def test_ablation_goes_from_the_paper_to_the_defaults_one_change_at_a_time():
+    from dataclasses import asdict
+
+    from experiments.ablation import ablation_steps
+    from experiments.comparison import Setup, paper_setup
+
+    steps = [setup for _, setup in ablation_steps()]
+    assert steps[0] == paper_setup() and steps[-1] == Setup()
+
+    def flat(setup):
+        fields = asdict(setup)
+        return {**fields.pop("horizon"), **fields}
+
+    for before, after in itertools.pairwise(steps):
+        changed = {k for k, v in flat(after).items() if flat(before)[k] != v}
+        assert 1 <= len(changed) <= 2, changed  # the spline reference comes with its window
 
 
 def _constant_envelope():
@@ -107,12 +141,17 @@ def test_qss_reaches_sqrt_beta_r_in_a_circle_and_accelerates_as_the_closed_form(
     assert profile.speed_at(99.9) == pytest.approx(v_circle, rel=1e-2)
 
 
-@pytest.mark.parametrize("planner", ["nlp", "kinematic", "nlp-converged", "scp"])
-def test_short_closed_loop_finishes_with_every_summary_field(tmp_path, planner):
+@pytest.mark.parametrize(
+    ("planner", "controller"),
+    [("nlp", "stanley"), ("kinematic", "stanley"), ("nlp-converged", "stanley"), ("scp", "stanley"),
+     ("nlp", "paper")],
+)  # fmt: skip
+def test_short_closed_loop_finishes_with_every_summary_field(tmp_path, planner, controller):
     scenario = tmp_path / "curve.toml"
     scenario.write_text(CURVE)
     out = tmp_path / planner
-    assert main(["run", str(scenario), "--planner", planner, "--out", str(out)]) == 0
+    command = ["run", str(scenario), "--planner", planner, "--controller", controller]
+    assert main([*command, "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) >= SUMMARY_FIELDS
     assert summary["finished"] and summary["end_reason"] == "finished"
