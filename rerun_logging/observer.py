@@ -12,7 +12,8 @@ Logged (entity paths):
   (u_y/beta)^2, double-integrator plans), and a ``log`` text line for each failure or fallback.
 - Per controller step (sent as columns when the run ends, which keeps the overhead low):
   ``world/car`` (the footprint outline, one strip per step), ``world/trace`` and
-  ``world/target`` (the plan's position ``look_ahead`` s ahead, which the controller tracks);
+  ``world/target`` (the plan's position ``look_ahead`` s ahead: what the paper's controller
+  tracks; the Stanley controller tracks the plan's whole path, drawn as ``world/plan``);
   ``speed/vx``, ``speed/target``, ``errors/lateral``, ``steering/angle``, ``steering/rate``,
   ``tires/kappa/<wheel>``, ``tires/alpha/<wheel>``, ``tires/fz/<wheel>``.
 
