@@ -189,8 +189,16 @@ def prepare_request(
         obstacle_sigma=tuple(float(o.s - s0) for o in relevant),
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
-        lateral_accel=float(lateral_accel),
     )
+
+
+def stage_speed_profile(
+    request: PlanRequest, braking_share: float = 0.65, speed_factor: float = 1.0
+) -> np.ndarray:
+    """The quasi-steady-state speeds (m,) m/s over the request's speed-limit samples that
+    :func:`stage_speed_bounds` interpolates (see there); computed once per request."""
+    limit = speed_factor * request.speed_limit
+    return limited_speeds(request.speed_limit_sigma, limit, request.envelope, np.inf, braking_share)
 
 
 def stage_speed_bounds(
@@ -198,6 +206,7 @@ def stage_speed_bounds(
     sigma: np.ndarray | None,
     braking_share: float = 0.65,
     speed_factor: float = 1.0,
+    profile: np.ndarray | None = None,
 ) -> np.ndarray:
     """Per-stage speed targets (K,) for the states k = 1..K, m/s (beyond the paper, pitfall 4).
 
@@ -210,14 +219,16 @@ def stage_speed_bounds(
     curve only when it has to, not as soon as the curve enters the horizon, and it is not
     asked for speeds beyond reach (which it would trade for lateral error).
 
+    ``profile`` is :func:`stage_speed_profile` of the request when the caller has it already
+    (planner_convex evaluates the bounds at every iteration).
+
     Why not near obstacles (measured, README "Ablation"): the bounds know the path's
     curvature, not the swerve's; a car that reaches an obstacle at the path's limit speed
     has no grip left to swerve, and on paper-obstacles it left the road after the first one.
     """
     if sigma is None or request.obstacles:
         return np.full(request.steps, request.v_max)
-    grid = request.speed_limit_sigma
-    limit = speed_factor * request.speed_limit
-    profile = limited_speeds(grid, limit, request.envelope, np.inf, braking_share)
+    if profile is None:
+        profile = stage_speed_profile(request, braking_share, speed_factor)
     v_accel = request.v0 + request.a_max * request.horizon
-    return np.minimum(v_accel, np.interp(sigma[1:], grid, profile))
+    return np.minimum(v_accel, np.interp(sigma[1:], request.speed_limit_sigma, profile))

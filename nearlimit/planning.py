@@ -57,7 +57,6 @@ class PlanRequest:
     obstacles: tuple[Parabola, ...]  # relevant obstacles, nearest first
     speed_limit_sigma: np.ndarray  # (m,) m, relative arc lengths of the speed-limit samples
     speed_limit: np.ndarray  # (m,) m/s, sqrt(a_lat / |kappa(s)|) of the path (beyond the paper)
-    lateral_accel: float  # m/s^2, a_lat of v_max and of the speed limit (beta or mu g)
     obstacle_sigma: tuple[float, ...] = ()  # m, each obstacle's arc length relative to s0
 
     def __post_init__(self):

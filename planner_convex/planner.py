@@ -28,7 +28,7 @@ import cvxpy as cp
 import numpy as np
 
 from nearlimit.fallback import fallback_plan
-from nearlimit.horizon import HorizonConfig, stage_speed_bounds
+from nearlimit.horizon import HorizonConfig, stage_speed_bounds, stage_speed_profile
 from nearlimit.planning import DI, Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from planner_convex.linearize import euler_jacobians, parabola_planes, reference_lines, rollout
@@ -81,6 +81,8 @@ class ScpPlanner:
         self.steps = round(self.horizon.horizon / self.horizon.step)
         self._build()
         self._previous: Plan | None = None
+        self._profile_of: PlanRequest | None = None  # the request self._profile belongs to
+        self._profile = np.zeros(0)
 
     def _build(self) -> None:
         K, slots, s = self.steps, self.settings.obstacle_slots, self.settings
@@ -168,8 +170,13 @@ class ScpPlanner:
     def speed_targets(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
         """v_max per stage (K,), m/s: the request's one value, or per-stage bounds from the
         rollout's arc lengths with ``stage_speed_bounds`` (as planner_nlp)."""
-        sigma = states[:, DI.S] if self.settings.stage_speed_bounds else None
-        return stage_speed_bounds(request, sigma, speed_factor=self.settings.stage_speed_factor)
+        if not self.settings.stage_speed_bounds:
+            return stage_speed_bounds(request, None)
+        if self._profile_of is not request:
+            factor = self.settings.stage_speed_factor
+            self._profile = stage_speed_profile(request, speed_factor=factor)
+            self._profile_of = request
+        return stage_speed_bounds(request, states[:, DI.S], profile=self._profile)
 
     def nonlinear_cost(
         self, request: PlanRequest, states, controls, coefficients, mask

@@ -1,5 +1,6 @@
-"""A geometric path-tracking controller: Stanley at the centre of gravity, on the course angle,
-with a steady-state steering feed-forward and yaw-rate damping (beyond the paper).
+"""A geometric path-tracking controller (beyond the paper): Stanley at the centre of gravity,
+on the course angle, with a steady-state steering feed-forward, an integral and optional
+yaw-rate damping.
 
 The plan's positions are tracked as a path (its speed by the shared :class:`SpeedLoop`):
 each new plan is turned into a smooth curve (:func:`plan_curve`), the CoG is projected on it,
@@ -9,12 +10,13 @@ and the steering angle is
             - atan(k_lateral * e / (v_soft + v)) - k_i int(e) + k_yaw * (v kappa - r)
 
 with e the CoG's lateral offset to the left of the curve (m), theta_path the curve's heading
-at the projection, psi + beta the course angle (heading plus body sideslip, so the car's
-velocity, not its nose, is aligned with the path), kappa the curve's curvature
+at the projection, psi + beta_ss the course angle (heading plus the steady-state body
+sideslip, so the car's velocity, not its nose, is aligned with the path), kappa the curve's
+curvature
 ``preview`` s ahead, and delta_ss the steady-state steering of the single-track model with
 the Magic Formula's axle curves: delta_ss = L kappa + alpha_f - alpha_r, where alpha_f and
-alpha_r are the slip angles at which each axle (static loads) delivers its share of
-m v^2 kappa (:class:`SteadyStateSteering`; in the linear range this is
+alpha_r are the slip angles at which each axle (static load plus the roll springs' share
+of the load transfer) delivers its share of m v^2 kappa (:class:`SteadyStateSteering`; in the linear range this is
 (L + K_us v^2) kappa with the understeer gradient K_us). Tracking at the CoG with the course
 angle avoids counting curvature twice, which a front-axle Stanley with an added L kappa does
 (DESIGN.md pitfall 7).
@@ -22,7 +24,7 @@ angle avoids counting curvature twice, which a front-axle Stanley with an added 
 Linearized around the path with a kinematic course response, the error dynamics are
 e'' + (v k_course / L) e' + (k_lateral v / L) e = 0 for small e: the defaults give a damping
 ratio 0.9-1.6 between 10 and 30 m/s. Gains were then chosen by a sweep on the paper's path
-with the qss-tracker plan (README "Tracking controller"); the integral removes the offset the
+with the qss-tracker plan (README "Closed loop"); the integral removes the offset the
 feed-forward leaves (it ignores combined slip and roll dynamics). The steady-state sideslip,
 not the measured one, enters the course angle: feeding back the measured sideslip made the
 loop unstable above 20 m/s.
