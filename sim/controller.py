@@ -107,19 +107,29 @@ class SpeedLoop:
 class LowLevelController:
     """The speed loop plus a steering law (``lateral``), rate- and angle-limited.
 
-    Subclasses set ``name`` and implement ``lateral(state, plan, time) -> (steering angle
-    wanted (rad), lateral error (m))`` and ``_reset_lateral()``. Call :meth:`step` every
-    ``period`` seconds.
+    Subclasses set ``name`` and ``gains_type`` (the frozen dataclass of their steering
+    gains) and implement ``lateral(state, plan, time) -> (steering angle wanted (rad),
+    lateral error (m))`` and ``_reset_lateral()``. Call :meth:`step` every ``period`` s.
     """
 
     name = "base"
+    gains_type: type  # set by each subclass
 
-    def __init__(self, vehicle: VehicleParams, mu: float, period: float, speed: SpeedLoopGains):
+    def __init__(
+        self,
+        vehicle: VehicleParams,
+        mu: float = 1.0,
+        period: float = 0.01,  # s
+        gains=None,  # an instance of gains_type (default: its defaults)
+        speed: SpeedLoopGains | None = None,
+    ):
         self.vehicle = vehicle
         self.mu = mu
         self.period = period
-        self.speed = SpeedLoop(vehicle, mu, period, speed)
+        self.gains = gains if gains is not None else self.gains_type()
+        self.speed = SpeedLoop(vehicle, mu, period, speed or SpeedLoopGains())
         self.steer = 0.0  # rad, last commanded steering angle
+        self._reset_lateral()
 
     def reset(self) -> None:
         self.speed.reset()
@@ -152,18 +162,7 @@ class PaperController(LowLevelController):
     """The paper's low-level controller: the speed loop and the look-ahead lateral PID."""
 
     name = "paper"
-
-    def __init__(
-        self,
-        vehicle: VehicleParams,
-        mu: float = 1.0,
-        period: float = 0.01,
-        gains: PaperControllerGains = PaperControllerGains(),
-        speed: SpeedLoopGains | None = None,
-    ):
-        super().__init__(vehicle, mu, period, speed or SpeedLoopGains())
-        self.gains = gains
-        self._reset_lateral()
+    gains_type = PaperControllerGains
 
     def _reset_lateral(self) -> None:
         self.lateral_integral = 0.0

@@ -34,12 +34,13 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from nearlimit.path import PathError, ReferencePath
 from nearlimit.planning import Plan
-from sim.controller import LowLevelController, SpeedLoopGains
+from sim.controller import LowLevelController
 from sim.plant import S
 from sim.tire import pure_lateral
 from sim.vehicle import VehicleParams
@@ -162,19 +163,12 @@ class StanleyController(LowLevelController):
     """The shared speed loop plus the Stanley steering law of the module docstring."""
 
     name = "stanley"
+    gains_type = StanleyGains
 
-    def __init__(
-        self,
-        vehicle: VehicleParams,
-        mu: float = 1.0,
-        period: float = 0.01,
-        gains: StanleyGains = StanleyGains(),
-        speed: SpeedLoopGains | None = None,
-    ):
-        super().__init__(vehicle, mu, period, speed or SpeedLoopGains())
-        self.gains = gains
-        self.steady_state = SteadyStateSteering(vehicle, mu)
-        self._reset_lateral()
+    @cached_property
+    def steady_state(self) -> SteadyStateSteering:
+        """The feed-forward's steady-state steering of this controller's car and road."""
+        return SteadyStateSteering(self.vehicle, self.mu)
 
     def _reset_lateral(self) -> None:
         self._plan: Plan | None = None
