@@ -72,7 +72,8 @@ class NlpSettings:
     stage_speed_bounds: bool = True  # per-stage v_max from the path's curvature (beyond the paper)
     stage_speed_factor: float = 0.95  # share of sqrt(a_lat / kappa) the per-stage bounds allow
     lateral_steer_bound: bool = True  # bicycle: v_k^2 tan(delta_k) / L <= beta at the first
-    # guess's speeds (beyond the paper: without it the bicycle plans swerves the car cannot drive)
+    # guess's speeds or the stage targets, the lower (beyond the paper: without it the bicycle
+    # plans swerves the car cannot drive)
     max_steer: float = 0.6  # rad, bicycle steering bound (sim.vehicle.VehicleParams.max_steer)
     cg_to_front: float = 1.156  # m, l_f (bicycle)
     cg_to_rear: float = 1.423  # m, l_r (bicycle)
@@ -254,6 +255,7 @@ class NlpPlanner:
         lbx, ubx = self._variable_bounds(request)
         shifted = self._shifted_guess(request)
         guess = shifted or {"x0": self._rollout_guess(request, params)}
+        v_max = stage_speed_bounds(request, None)
         if request.obstacles or self.settings.stage_speed_bounds:
             sigma = np.asarray(self._trajectory(guess["x0"], params))[
                 :, DI.S if self.model == "double-integrator" else KB.S
@@ -275,8 +277,11 @@ class NlpPlanner:
             if shifted is None:
                 guess = {"x0": self._rollout_guess(request, params)}
         if self.model == "kinematic-bicycle" and self.settings.lateral_steer_bound:
-            speeds = np.asarray(self._trajectory(guess["x0"], params))[:-1, KB.V]
-            lbx, ubx = self._variable_bounds(request, speeds)
+            # The speed each control acts at: the guess's, or the stage's target when lower
+            # (a guess coasting into a tight curve would otherwise forbid the steering it needs).
+            guess_speeds = np.asarray(self._trajectory(guess["x0"], params))[:-1, KB.V]
+            targets = np.concatenate([[request.v0], v_max[:-1]])
+            lbx, ubx = self._variable_bounds(request, np.minimum(guess_speeds, targets))
         try:
             if self.mode == "converged":
                 solver = self._warm_solver if shifted else self._solver
