@@ -7,7 +7,9 @@ state when they differ by more than ``stitch_position`` m or ``stitch_speed`` m/
 ``stitching=False`` plans from the measured state as the paper's Algorithm 1 reads.
 
 A run ends at the path's end, at the time limit, when the car leaves the road (lateral
-error above ``max_lateral_error``) or spins (sideslip above ``max_sideslip``). A planner
+error above ``max_lateral_error``), spins (sideslip above ``max_sideslip``) or stalls
+(stands still for ``stall_time``: a planner stuck in front of an obstacle would otherwise run
+to the time limit). A planner
 failure never stops a run: the planner's fallback plan is used and counted. Observers get
 a :class:`StepRecord` every controller step.
 """
@@ -45,6 +47,8 @@ class RunConfig:
     stitch_speed: float = 1.5  # m/s
     max_lateral_error: float = 6.0  # m, beyond this the car has left the road
     max_sideslip: float = 0.7  # rad, beyond this the car is spinning
+    stall_speed: float = 0.3  # m/s, below this the car counts as standing
+    stall_time: float = 5.0  # s standing still (after the start) that ends the run as stalled
     end_margin: float = 1.0  # m before the path's end that counts as finished
     horizon: HorizonConfig = field(default_factory=HorizonConfig)
 
@@ -91,7 +95,7 @@ class RunResult:
     """The outcome of a closed-loop run."""
 
     trace: Trace
-    end_reason: str  # finished | time_limit | left_road | spin | plant_error
+    end_reason: str  # finished | time_limit | left_road | spin | stalled | plant_error
     sim_time: float  # s
     wall_time: float  # s
     plans: int
@@ -145,6 +149,7 @@ def run_closed_loop(
     s_hint = 0.0
     steps_per_plan = round(config.replan_period / config.control_period)
     t, step, end_reason = 0.0, 0, "time_limit"
+    standing_since: float | None = None
     wall_start = wallclock.perf_counter()
     while t < config.time_limit:
         s, lateral = path.project(state[[S.X, S.Y]], s_hint=s_hint)
@@ -159,6 +164,13 @@ def run_closed_loop(
             break
         if abs(sideslip) > config.max_sideslip:
             end_reason = "spin"
+            break
+        if abs(state[S.VX]) >= config.stall_speed:
+            standing_since = None
+        elif standing_since is None:
+            standing_since = t
+        elif t - standing_since >= config.stall_time:
+            end_reason = "stalled"
             break
         request = None
         stitched = False

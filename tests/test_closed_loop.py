@@ -195,6 +195,20 @@ def test_a_planner_that_always_fails_still_yields_a_complete_run(tmp_path):
     assert summary.end_reason in {"time_limit", "finished", "left_road"}
 
 
+def test_a_car_that_stops_ends_the_run_as_stalled(tmp_path):
+    """AlwaysFails brakes at 3 m/s^2 from 10 m/s: standing still from about 3.4 s, the run
+    ends 5 s later as stalled, not at the 60 s time limit."""
+    scenario = tmp_path / "curve.toml"
+    scenario.write_text(CURVE)
+    sc = load_scenario(scenario)
+    result = run_closed_loop(
+        AlwaysFails(), sc.path, ENV, sc.mu, sc.start_speed, config=RunConfig(time_limit=60.0)
+    )
+    assert result.end_reason == "stalled"
+    assert 8.0 <= result.sim_time < 9.5
+    assert abs(result.trace.column("vx")[-1]) < 0.3
+
+
 def test_unknown_planner_and_bad_scenario_are_clear_errors(tmp_path, capsys):
     assert main(["run", "paper-lap", "--planner", "nope", "--out", str(tmp_path)]) == 2
     assert "unknown planner 'nope'" in capsys.readouterr().err
