@@ -130,9 +130,14 @@ class Plan:
     fallback: bool = False  # True when this is the previous plan shifted or a braking plan
     message: str = ""
     s0: float = 0.0  # m, arc length of the request's closest point (sigma is measured from it)
+    speed_target: np.ndarray = field(
+        default_factory=lambda: np.zeros(0)
+    )  # (K,) m/s, the speed the planner aimed at for the states k = 1..K (empty: none)
 
     def __post_init__(self):
-        for name in ("t", "xy", "heading", "speed", "accel", "sigma", "states", "controls"):
+        for name in (
+            "t", "xy", "heading", "speed", "accel", "sigma", "states", "controls", "speed_target",
+        ):  # fmt: skip
             object.__setattr__(self, name, _frozen(getattr(self, name)))
 
     def sample(self, time: float) -> tuple[np.ndarray, float, float, float]:

@@ -279,6 +279,7 @@ class ScpPlanner:
             solver_time_s=solver_time,
             max_violation=float(max(-margins.min(), 0.0)),
             s0=request.s0,
+            speed_target=np.array(p["v_max"].value),
         )
         self._previous = plan
         return plan

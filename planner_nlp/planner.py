@@ -453,6 +453,7 @@ class NlpPlanner:
             max_violation=violation,
             message=message,
             s0=request.s0,
+            speed_target=params[self.layout.nx : self.layout.nx + self.layout.steps],
         )
 
     def _fail(

@@ -8,7 +8,8 @@ Logged (entity paths):
   ``world/plan`` (the plan's positions, one strip per plan), ``world/reference_fit`` (the
   request's p_X, p_Y over the fit window), ``world/parabolas`` (each relevant obstacle's
   parabola), ``solver/solve_time_ms``, ``solver/iterations``, ``solver/cost/<term>``,
-  ``speed/v_max``, ``solver/envelope_usage`` (max over the plan of (u_x/alpha)^2 +
+  ``speed/v_max`` (the paper's one bound), ``speed/stage_target`` (the MPC's target for its
+  next stage: the per-stage speed target), ``solver/envelope_usage`` (max over the plan of (u_x/alpha)^2 +
   (u_y/beta)^2, double-integrator plans), and a ``log`` text line for each failure or fallback.
 - Per controller step (sent as columns when the run ends, which keeps the overhead low):
   ``world/car`` (the footprint outline, one strip per step), ``world/trace`` and
@@ -152,6 +153,8 @@ class RerunObserver:
         for name, value in plan.cost_terms.items():
             rec.log(f"solver/cost/{name}", rr.Scalars(float(value)))
         rec.log("speed/v_max", rr.Scalars(request.v_max))
+        if plan.speed_target.size:
+            rec.log("speed/stage_target", rr.Scalars(float(plan.speed_target[0])))
         if plan.model == "double-integrator" and plan.controls.shape[1] == 2:
             env = request.envelope
             usage = (plan.controls[:, 0] / env.alpha) ** 2 + (plan.controls[:, 1] / env.beta) ** 2

@@ -74,7 +74,7 @@ def test_recording_holds_the_expected_entities(logged_run):
     _, chunks, _, _ = logged_run
     paths = {c.entity_path for c in chunks}
     expected = {"/world/reference", "/world/road_edges", "/world/obstacles", "/world/plan", "/world/reference_fit", "/world/car", "/world/trace", "/world/target",
-                "/speed/vx", "/speed/v_max", "/errors/lateral", "/steering/angle", "/steering/rate", "/tires/kappa/fl", "/tires/alpha/rr",
+                "/speed/vx", "/speed/v_max", "/speed/stage_target", "/errors/lateral", "/steering/angle", "/steering/rate", "/tires/kappa/fl", "/tires/alpha/rr",
                 "/tires/fz/rl", "/solver/solve_time_ms", "/solver/iterations", "/solver/envelope_usage", "/solver/cost/speed"}  # fmt: skip
     assert expected <= paths
 
@@ -95,6 +95,16 @@ def test_logged_values_equal_the_trace(logged_run):
     )
     solve_ms = _scalars(chunks, "/solver/solve_time_ms")
     assert np.median(solve_ms) == pytest.approx(summary["solve_time_ms"]["median"], rel=1e-6)
+
+
+def test_stage_targets_are_logged_for_every_solved_plan(logged_run):
+    _, chunks, _, summary = logged_run
+    assert _rows(chunks, "/speed/stage_target") == summary["plans"] - summary["plan_failures"]
+    targets, v_max = _scalars(chunks, "/speed/stage_target"), _scalars(chunks, "/speed/v_max")
+    assert np.all(np.isfinite(targets)) and np.all(targets > 0)
+    # The obstacle is in every request of this short run: the targets fall back to the
+    # paper's single v_max (nearlimit.horizon.stage_speed_bounds near obstacles).
+    assert targets == pytest.approx(v_max, rel=1e-9)
 
 
 def test_blueprint_is_in_the_file(logged_run):
