@@ -8,11 +8,14 @@ samples ``spacing`` apart (0.05 m by default: position error below 1e-4 m on a 1
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import splev, splprep
 from scipy.spatial import cKDTree
+
+logger = logging.getLogger(__name__)
 
 
 class PathError(ValueError):
@@ -111,6 +114,17 @@ def _sample_segment(segment: Segment, start: np.ndarray, heading: float, spacing
     return s, xy, h, curvature
 
 
+def _spline_arc_length(pts: np.ndarray, chord: np.ndarray, smoothing: float, spacing: float):
+    """A parametric cubic spline through ``pts`` (n, 2) over the chord length ``chord`` (n,),
+    and its arc length ``s_fine`` at the parameters ``u_fine``: (tck, s_fine, u_fine)."""
+    tck, _ = splprep([pts[:, 0], pts[:, 1]], u=chord, s=smoothing, k=3)
+    u_fine = np.linspace(0.0, chord[-1], max(int(chord[-1] / spacing) * 4, 200))
+    dx, dy = splev(u_fine, tck, der=1)
+    seg = np.hypot(dx, dy)
+    s_fine = np.concatenate([[0.0], np.cumsum((seg[1:] + seg[:-1]) / 2 * np.diff(u_fine))])
+    return tck, s_fine, u_fine
+
+
 class ReferencePath:
     """A planar reference path sampled densely in arc length (see module docstring).
 
@@ -166,8 +180,8 @@ class ReferencePath:
 
         ``smoothing`` is scipy's ``splprep`` ``s`` (default: n * 1e-4, about 1 cm RMS).
         Raises :class:`PathError` for fewer than 4 points, repeated consecutive points,
-        non-finite values or a path that folds back on itself (a turn above 120 degrees
-        between consecutive point pairs).
+        non-finite values, a path that folds back on itself (a turn above 120 degrees
+        between consecutive point pairs) or a spline more than twice as long as the points.
         """
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2:
@@ -191,16 +205,22 @@ class ReferencePath:
                 f"points: the path folds back at point {folds[0] + 1} (0-based), turning {np.degrees(turns[folds[0]]):.0f} deg"
             )
         chord = np.concatenate([[0.0], np.cumsum(lengths)])
-        tck, _ = splprep(
-            [pts[:, 0], pts[:, 1]],
-            u=chord,
-            s=len(pts) * 1e-4 if smoothing is None else smoothing,
-            k=3,
-        )
-        u_fine = np.linspace(0.0, chord[-1], max(int(chord[-1] / spacing) * 4, 200))
-        dx, dy = splev(u_fine, tck, der=1)
-        seg = np.hypot(dx, dy)
-        s_fine = np.concatenate([[0.0], np.cumsum((seg[1:] + seg[:-1]) / 2 * np.diff(u_fine))])
+        requested = len(pts) * 1e-4 if smoothing is None else smoothing
+        tck, s_fine, u_fine = _spline_arc_length(pts, chord, requested, spacing)
+        if s_fine[-1] > 2.0 * chord[-1] + 1.0 and requested > 0:
+            # FITPACK's smoothing spline can come back degenerate without an error (seen:
+            # 45 000 km for 35 m of points); the interpolating spline through them cannot.
+            logger.info(
+                "points: the smoothing spline is %.0f m long for %.0f m of points; interpolating",
+                s_fine[-1],
+                chord[-1],
+            )
+            tck, s_fine, u_fine = _spline_arc_length(pts, chord, 0.0, spacing)
+        if s_fine[-1] > 2.0 * chord[-1] + 1.0:
+            raise PathError(
+                f"points: the spline is {s_fine[-1]:.0f} m long for {chord[-1]:.0f} m of points "
+                "(it oscillates: points too close or reversing); space them more evenly"
+            )
         s = np.linspace(0.0, s_fine[-1], max(int(np.ceil(s_fine[-1] / spacing)), 1) + 1)
         u = np.interp(s, s_fine, u_fine)
         x, y = splev(u, tck)

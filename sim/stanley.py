@@ -49,6 +49,7 @@ logger = logging.getLogger(__name__)
 
 _MIN_STEP = 0.05  # m, plan points closer than this to the previous one are dropped
 _LEAD_IN = 5.0  # m, the curve is continued straight behind the plan's start and past its end
+_MAX_LENGTH = 1000.0  # m, a longer plan is not a plan (3 s at 80 m/s is 240 m)
 
 
 @dataclass(frozen=True)
@@ -135,15 +136,19 @@ def plan_curve(plan: Plan) -> ReferencePath:
     1 mm the spline follows the MPC plans' wiggles into the curvature feed-forward and the
     double-integrator planner's lateral error on the paper's lap grew from 0.08 to 0.14 m),
     continued straight for 5 m behind its start and past its end so a car slightly behind
-    the plan still projects on it. A plan that hardly moves becomes a straight line along
-    its initial heading."""
+    the plan still projects on it. A plan that hardly moves, or is longer than 1 km (a broken
+    plan: sampling it every 0.1 m would not fit in memory), becomes a straight line along its
+    initial heading."""
     xy = np.asarray(plan.xy, dtype=float)
     keep = [0]
     for i in range(1, len(xy)):
         if np.hypot(*(xy[i] - xy[keep[-1]])) >= _MIN_STEP:
             keep.append(i)
     points = xy[keep]
-    if len(points) >= 3:
+    length = float(np.sum(np.hypot(*np.diff(points, axis=0).T))) if len(points) > 1 else 0.0
+    if not np.isfinite(length) or length > _MAX_LENGTH:
+        logger.warning("plan curve: the plan is %.0f m long; tracking a straight line", length)
+    elif len(points) >= 3:
         first = points[1] - points[0]
         last = points[-1] - points[-2]
         first, last = first / np.linalg.norm(first), last / np.linalg.norm(last)
@@ -152,8 +157,8 @@ def plan_curve(plan: Plan) -> ReferencePath:
         try:
             return ReferencePath.from_points(points, spacing=0.1)
         except PathError as err:
-            logger.debug("plan curve: %s; tracking a straight line instead", err)
-    heading = float(plan.heading[0])
+            logger.warning("plan curve: %s; tracking a straight line instead", err)
+    heading = float(plan.heading[0]) if np.isfinite(plan.heading[0]) else 0.0
     direction = np.array([np.cos(heading), np.sin(heading)])
     line = xy[0] + np.outer(np.linspace(-_LEAD_IN, 2 * _LEAD_IN, 4), direction)
     return ReferencePath.from_points(line, smoothing=0.0, spacing=0.1)

@@ -132,3 +132,18 @@ def test_bad_points_are_named(points, fragment):
 def test_bad_segments_are_named(segment, fragment):
     with pytest.raises(PathError, match=f"segment 2: .*{fragment}"):
         ReferencePath.from_segments([Straight(10.0), segment])
+
+
+# A zig-zagging MPC plan (with the plan curve's straight lead-in and lead-out) on which
+# FITPACK's smoothing spline came back 44 500 km long without an error, and the closed loop
+# then tried to sample it every 0.1 m.
+ZIGZAG = [[0.0, 0.0], [0.876, -0.892], [1.751, -1.784], [2.627, -2.677], [3.502, -3.569], [4.696, -4.786], [5.878, -6.037], [7.122, -7.088], [8.301, -8.409], [9.549, -9.437], [10.84, -10.369], [12.158, -11.489], [13.524, -12.278], [14.902, -13.317], [16.404, -14.145], [17.879, -15.235], [19.388, -16.019], [20.904, -17.069], [22.388, -17.809], [23.994, -18.176], [25.213, -18.454], [26.431, -18.733], [27.65, -19.011], [28.868, -19.29]]  # fmt: skip
+
+
+def test_a_degenerate_smoothing_spline_falls_back_to_the_interpolating_one():
+    points = np.array(ZIGZAG)
+    chord = np.sum(np.hypot(*np.diff(points, axis=0).T))
+    path = ReferencePath.from_points(points, spacing=0.1)
+    assert chord <= path.length <= 1.01 * chord
+    _, offset = path.project(points)
+    assert np.max(np.abs(offset)) < 1e-3  # it interpolates the points

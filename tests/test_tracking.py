@@ -1,5 +1,7 @@
 """The geometric tracking controller (sim.stanley) against closed forms and the plant."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -110,4 +112,13 @@ def test_a_plan_that_does_not_move_is_tracked_as_a_line_along_its_heading():
     )  # fmt: skip
     curve = plan_curve(plan)
     _, offset = curve.project(np.array([4.0, 3.0]))  # 1 m to the left of a line heading +y
+    assert offset == pytest.approx(1.0, abs=1e-6)
+
+
+def test_an_absurdly_long_plan_is_tracked_as_a_line_not_sampled():
+    plan = _circle_plan(30.0, 10.0, duration=3.0)
+    broken = replace(plan, xy=plan.xy * 1e4)  # 300 km of "plan"
+    curve = plan_curve(broken)
+    assert curve.length < 20.0
+    _, offset = curve.project(broken.xy[0] + np.array([0.0, 1.0]))
     assert offset == pytest.approx(1.0, abs=1e-6)
