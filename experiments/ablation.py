@@ -34,7 +34,8 @@ def ablation_steps() -> list[tuple[str, Setup]]:
     add("+ v_max from the envelope's beta", horizon={"lateral_limit": "envelope"})
     add("+ per-stage speed targets (pitfall 4)", stage_speed_bounds=True)
     add("+ friction-circle cap (pitfall 2)", friction_cap=True)
-    add("+ Stanley tracking controller (= defaults)", controller="stanley")
+    add("+ Stanley tracking controller", controller="stanley")
+    add("+ stall escape (= defaults)", stall_escape=True)
     return steps
 
 

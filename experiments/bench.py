@@ -167,7 +167,9 @@ class PlannerBench:
 def bench_planners(
     names=("nlp", "nlp-converged", "kinematic", "kinematic-converged", "scp"), recorded=None
 ) -> dict[str, PlannerBench]:
-    """Solve the recorded requests in order with each planner (warm starts as in a closed loop)."""
+    """Solve the recorded requests in order with each planner (warm starts as in a closed loop).
+    The planners are measured bare, without the stall escape (whose extra solves the closed
+    loop's solve-time statistics include)."""
     from experiments.planners import make_planner
     from nearlimit.envelope import identified_envelope
 
@@ -176,7 +178,7 @@ def bench_planners(
     envelope = identified_envelope()
     plans = {}
     for name in dict.fromkeys([*names, *(REFERENCE_OF[n] for n in names if n in REFERENCE_OF)]):
-        planner = make_planner(name, envelope)
+        planner = make_planner(name, envelope, stall_escape=False)
         out, previous = [], None
         for request in requests:
             if previous is not None and (request.time <= previous.time):

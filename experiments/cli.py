@@ -131,6 +131,7 @@ def _setup(args: argparse.Namespace):
         stitching=not args.no_stitching,
         friction_cap=not args.no_friction_cap,
         stage_speed_bounds=not args.no_stage_speed_bounds,
+        stall_escape=not args.no_stall_escape,
     )
 
 
@@ -316,6 +317,11 @@ def _add_run_options(parser: argparse.ArgumentParser, controllers: tuple[str, ..
         "--no-stage-speed-bounds",
         action="store_true",
         help="MPC planners: the paper's one v_max for the whole horizon, not one per stage",
+    )
+    parser.add_argument(
+        "--no-stall-escape",
+        action="store_true",
+        help="MPC planners: no second, obstacle-free guess when a plan stops for an obstacle",
     )
 
 

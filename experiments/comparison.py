@@ -34,6 +34,7 @@ class Setup:
     stitching: bool = True  # DESIGN.md pitfall 1
     friction_cap: bool = True  # DESIGN.md pitfall 2, in the speed loop
     stage_speed_bounds: bool = True  # DESIGN.md pitfall 4, in planner_nlp and planner_convex
+    stall_escape: bool = True  # nearlimit.escape: a second guess when a plan stops for an obstacle
     horizon: HorizonConfig = field(default_factory=HorizonConfig)  # pitfalls 3 and 5
 
 
@@ -46,6 +47,7 @@ def paper_setup() -> Setup:
         stitching=False,
         friction_cap=False,
         stage_speed_bounds=False,
+        stall_escape=False,
         horizon=HorizonConfig(
             reference="poly", window="paper", kappa_source="fit", lateral_limit="paper"
         ),
@@ -70,7 +72,9 @@ def run_planner(
         stitching=setup.stitching,
         horizon=setup.horizon,
     )
-    planner = make_planner(name, env, setup.horizon, scenario, setup.stage_speed_bounds)
+    planner = make_planner(
+        name, env, setup.horizon, scenario, setup.stage_speed_bounds, setup.stall_escape
+    )
     vehicle = VehicleParams()
     controller = make_controller(
         setup.controller, vehicle, scenario.mu, config.control_period, setup.friction_cap

@@ -53,9 +53,11 @@ def make_planner(
     horizon: HorizonConfig | None = None,
     scenario=None,
     stage_speed_bounds: bool = True,
+    stall_escape: bool = True,
 ) -> Planner:
     """A planner by its command-line name; ``qss-tracker`` needs the scenario (its path).
-    ``stage_speed_bounds`` turns on the per-stage v_max of the MPC planners (pitfall 4)."""
+    ``stage_speed_bounds`` turns on the per-stage v_max of the MPC planners (pitfall 4);
+    ``stall_escape`` wraps them in :class:`nearlimit.escape.StallEscape`."""
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
     if name == "qss-tracker":
@@ -70,11 +72,22 @@ def make_planner(
         from planner_convex import ScpPlanner, ScpSettings
 
         settings = ScpSettings(stage_speed_bounds=stage_speed_bounds)
-        return ScpPlanner(gamma=envelope.gamma, horizon=horizon, settings=settings, name=name)
-    from planner_nlp import NlpPlanner, NlpSettings
+        planner = ScpPlanner(gamma=envelope.gamma, horizon=horizon, settings=settings, name=name)
+    else:
+        from planner_nlp import NlpPlanner, NlpSettings
 
-    model, mode = AVAILABLE[name]
-    settings = NlpSettings(stage_speed_bounds=stage_speed_bounds)
-    return NlpPlanner(
-        model=model, mode=mode, gamma=envelope.gamma, horizon=horizon, settings=settings, name=name
-    )
+        model, mode = AVAILABLE[name]
+        settings = NlpSettings(stage_speed_bounds=stage_speed_bounds)
+        planner = NlpPlanner(
+            model=model,
+            mode=mode,
+            gamma=envelope.gamma,
+            horizon=horizon,
+            settings=settings,
+            name=name,
+        )
+    if stall_escape:
+        from nearlimit.escape import StallEscape
+
+        return StallEscape(planner)
+    return planner

@@ -90,9 +90,15 @@ def test_run_options_reach_the_closed_loop_setup():
     parse = build_parser().parse_args
     assert _setup(parse(["run", "paper-lap"])) == Setup()
     flags = ["--controller", "paper", "--no-stitching", "--no-friction-cap"]
-    paper = _setup(parse(["run", "paper-lap", *flags, "--no-stage-speed-bounds"]))
+    paper = _setup(
+        parse(["run", "paper-lap", *flags, "--no-stage-speed-bounds", "--no-stall-escape"])
+    )
     assert paper == Setup(
-        controller="paper", stitching=False, friction_cap=False, stage_speed_bounds=False
+        controller="paper",
+        stitching=False,
+        friction_cap=False,
+        stage_speed_bounds=False,
+        stall_escape=False,
     )
 
 

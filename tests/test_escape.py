@@ -1,0 +1,48 @@
+"""The stall escape (nearlimit.escape): a second, obstacle-free initial guess."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from experiments.scenario import load_scenario
+from nearlimit.envelope import identified_envelope
+from nearlimit.escape import StallEscape
+from nearlimit.horizon import prepare_request
+from nearlimit.obstacles import place_obstacle
+from planner_nlp import NlpPlanner
+
+ENV = identified_envelope()
+# Met in closed loop on paper-obstacles at mu = 0.6: the car at 3 m/s, 16 m before the obstacle
+# in the 135 deg turn, where every MPC stopped and stayed.
+STALLED_STATE = [-145.746, 39.340, 3.2175, 2.9766, 0.5156, 0.0735]
+STALLED_S0 = 328.62
+
+
+@pytest.fixture(scope="module")
+def stalled_request():
+    scenario = replace(load_scenario("paper-obstacles"), mu=0.6)
+    placed = tuple(place_obstacle(o, scenario.path) for o in scenario.obstacles)
+    return prepare_request(
+        np.array(STALLED_STATE), scenario.path, ENV, 0.6, placed, time=28.1, s_hint=STALLED_S0
+    )
+
+
+@pytest.mark.parametrize("mode", ["converged", "realtime"])
+def test_the_obstacle_free_guess_gets_the_car_moving_at_a_lower_cost(stalled_request, mode):
+    plain = NlpPlanner(mode=mode, gamma=ENV.gamma).plan(stalled_request)
+    escape = StallEscape(NlpPlanner(mode=mode, gamma=ENV.gamma))
+    assert escape.holds_back(plain, stalled_request)
+    plan = escape.plan(stalled_request)
+    assert escape.escapes == 1 and plan.success
+    assert plan.cost < 0.8 * plain.cost
+    assert plan.sigma[-1] > plain.sigma[-1] + 3.0  # it goes on instead of stopping
+    # The obstacle stays cleared: the plan's soft-constraint slack is small.
+    assert plan.cost_terms["obstacle"] < 1.0
+
+
+def test_a_clear_road_never_triggers_the_escape(stalled_request):
+    clear = replace(stalled_request, obstacles=(), obstacle_sigma=())
+    escape = StallEscape(NlpPlanner(gamma=ENV.gamma))
+    plan = escape.plan(clear)
+    assert not escape.holds_back(plan, clear) and escape.escapes == 0
