@@ -17,7 +17,7 @@ from typing import Any
 from nearlimit.obstacles import CircleObstacle, footprint_clearance
 from nearlimit.path import Arc, BezierTurn, PathError, ReferencePath, Segment, Straight
 
-BUILTIN = ("paper-lap", "paper-obstacles")
+BUILTIN = ("paper-lap", "paper-obstacles", "esses")
 MIN_PATH_LENGTH = 30.0  # m, a path shorter than this cannot hold one planning horizon
 PLANNING_HORIZON = 3.0  # s, T: a path must be at least start_speed * T long
 CAR_HALF_LENGTH = 2.254  # m, BMW 320i (sim.vehicle.VehicleParams.length / 2)
@@ -195,7 +195,7 @@ def parse_scenario(
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name (``paper-lap``, ``paper-obstacles``) or a TOML file."""
+    """A built-in scenario by name (``paper-lap``, ``paper-obstacles``, ``esses``) or a TOML file."""
     if str(name_or_path) in BUILTIN:
         resource = resources.files("experiments") / "scenarios" / f"{name_or_path}.toml"
         text, source = resource.read_text(encoding="utf-8"), f"built-in scenario {name_or_path}"

@@ -34,6 +34,10 @@ def test_builtin_scenarios_load():
     # Some obstacles sit in the two half circles (s in 60-122.8 m and 473.9-505.3 m).
     s = [float(obstacles.path.project([o.x, o.y])[0]) for o in obstacles.obstacles]
     assert any(60 < v < 122.8 for v in s) and any(473.9 < v < 505.3 for v in s)
+    esses = load_scenario("esses")
+    # 50 + 2 x (30 pi / 2) + 80 + 15 pi + 60 m
+    assert esses.path.length == pytest.approx(190 + 45 * np.pi, abs=0.05)
+    assert esses.path.max_abs_curvature(0.0, esses.path.length) == pytest.approx(1 / 15, rel=1e-3)
 
 
 def test_user_file_loads(tmp_path):
@@ -123,5 +127,5 @@ def test_bad_file_gets_a_message_naming_file_and_field(tmp_path, text, fragment)
 
 
 def test_missing_file_lists_the_builtins(tmp_path):
-    with pytest.raises(ScenarioError, match="paper-lap, paper-obstacles"):
+    with pytest.raises(ScenarioError, match="paper-lap, paper-obstacles, esses"):
         load_scenario(tmp_path / "nope.toml")
