@@ -13,8 +13,8 @@ Logged (entity paths):
   (u_y/beta)^2, double-integrator plans), and a ``log`` text line for each failure or fallback.
 - Per controller step (sent as columns when the run ends, which keeps the overhead low):
   ``world/car`` (the footprint outline, one strip per step), ``world/trace`` and
-  ``world/target`` (the plan's position ``look_ahead`` s ahead: what the paper's controller
-  tracks; the Stanley controller tracks the plan's whole path, drawn as ``world/plan``);
+  ``world/target`` (the point the steering law steers toward: the CoG's projection on the
+  plan's path for Stanley, the plan's position 0.2 s ahead for the paper's controller);
   ``speed/vx``, ``speed/target``, ``errors/lateral``, ``steering/angle``, ``steering/rate``,
   ``tires/kappa/<wheel>``, ``tires/alpha/<wheel>``, ``tires/fz/<wheel>``.
 
@@ -75,7 +75,6 @@ class RerunObserver:
         obstacles: tuple[CircleObstacle, ...] = (),
         vehicle: VehicleParams | None = None,
         road_half_width: float = 3.5,
-        look_ahead: float = 0.2,
     ):
         self.rec = recording
         self.vehicle = vehicle or VehicleParams()
@@ -83,7 +82,6 @@ class RerunObserver:
         self._rows: list[tuple] = []
         self._outlines: list[np.ndarray] = []
         self._targets: list[np.ndarray] = []
-        self.look_ahead = look_ahead
         self._log_static(path, obstacles, road_half_width)
 
     def _log_static(self, path: ReferencePath, obstacles, half_width: float) -> None:
@@ -108,8 +106,7 @@ class RerunObserver:
         x = record.state
         o = record.outputs
         _, _, v_target, _ = record.plan.sample(record.time)
-        target, _, _, _ = record.plan.sample(record.time + self.look_ahead)
-        self._targets.append(target)
+        self._targets.append(record.control.target)
         self._rows.append(
             (
                 record.time,

@@ -61,6 +61,7 @@ class ControlOutput:
     steer_rate: float  # rad/s, actually applied
     lateral_error: float  # m, the lateral error the steering law acted on
     speed_error: float  # m/s
+    target: np.ndarray  # (2,) m, the point the steering law steers toward (see each law)
 
 
 @dataclass
@@ -109,7 +110,8 @@ class LowLevelController:
 
     Subclasses set ``name`` and ``gains_type`` (the frozen dataclass of their steering
     gains) and implement ``lateral(state, plan, time) -> (steering angle wanted (rad),
-    lateral error (m))`` and ``_reset_lateral()``. Call :meth:`step` every ``period`` s.
+    lateral error (m), target point (2,) m)`` and ``_reset_lateral()``. Call :meth:`step`
+    every ``period`` s.
     """
 
     name = "base"
@@ -139,13 +141,15 @@ class LowLevelController:
     def _reset_lateral(self) -> None:
         raise NotImplementedError
 
-    def lateral(self, state: np.ndarray, plan: Plan, time: float) -> tuple[float, float]:
+    def lateral(
+        self, state: np.ndarray, plan: Plan, time: float
+    ) -> tuple[float, float, np.ndarray]:
         raise NotImplementedError
 
     def step(self, state: np.ndarray, plan: Plan, time: float) -> ControlOutput:
         """Plant inputs (drive (4), brake (4), steering) for the next period."""
         accel, speed_error = self.speed.command(state, plan, time)
-        steer_wanted, lateral_error = self.lateral(state, plan, time)
+        steer_wanted, lateral_error, target = self.lateral(state, plan, time)
         v = self.vehicle
         steer_wanted = float(np.clip(steer_wanted, -v.max_steer, v.max_steer))
         max_change = v.max_steer_rate * self.period
@@ -155,7 +159,7 @@ class LowLevelController:
         drive, brake = self.speed.torques(state, accel)
         inputs = np.zeros(N_INPUTS)
         inputs[:4], inputs[4:8], inputs[8] = drive, brake, steer
-        return ControlOutput(inputs, accel, rate, lateral_error, speed_error)
+        return ControlOutput(inputs, accel, rate, lateral_error, speed_error, target)
 
 
 class PaperController(LowLevelController):
@@ -168,8 +172,11 @@ class PaperController(LowLevelController):
         self.lateral_integral = 0.0
         self.last_lateral_error: float | None = None
 
-    def lateral(self, state: np.ndarray, plan: Plan, time: float) -> tuple[float, float]:
-        """(steering angle before rate limiting, look-ahead lateral error), paper section V."""
+    def lateral(
+        self, state: np.ndarray, plan: Plan, time: float
+    ) -> tuple[float, float, np.ndarray]:
+        """(steering angle before rate limiting, look-ahead lateral error, the plan's position
+        at t + tau), paper section V."""
         g = self.gains
         tau = g.look_ahead
         psi_hat = state[S.PSI] + tau * state[S.YAW_RATE] / 2
@@ -191,4 +198,4 @@ class PaperController(LowLevelController):
         rate = 0.0 if last is None else (error - last) / self.period
         self.last_lateral_error = error
         steer = g.lateral_kp * error + g.lateral_ki * self.lateral_integral + g.lateral_kd * rate
-        return steer, error
+        return steer, error, target

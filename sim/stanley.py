@@ -187,8 +187,11 @@ class StanleyController(LowLevelController):
             self._plan, self._curve, self._s = plan, plan_curve(plan), None
         return self._curve
 
-    def lateral(self, state: np.ndarray, plan: Plan, time: float) -> tuple[float, float]:
-        """(steering angle before rate limiting, CoG lateral offset from the plan's path)."""
+    def lateral(
+        self, state: np.ndarray, plan: Plan, time: float
+    ) -> tuple[float, float, np.ndarray]:
+        """(steering angle before rate limiting, CoG lateral offset from the plan's path, the
+        CoG's projection on that path)."""
         g = self.gains
         curve = self.curve(plan)
         if self._s is None:  # a new plan: start from its point at ``time`` (plans may loop)
@@ -213,4 +216,4 @@ class StanleyController(LowLevelController):
             - g.lateral_integral_gain * self.lateral_integral
             + g.yaw_damping * (speed * kappa_here - state[S.YAW_RATE])
         )
-        return float(steer), float(offset)
+        return float(steer), float(offset), curve.position(s)

@@ -85,6 +85,17 @@ def test_steady_state_steering_matches_the_plant_on_a_circle():
     assert settled == pytest.approx(controller.steady_state(1 / 40, states[-1, S.VX]), rel=0.05)
 
 
+def test_the_stanley_target_is_the_projection_of_the_cog_on_the_plan():
+    controller = StanleyController(VEHICLE, period=PERIOD)
+    plan = _circle_plan(40.0, 12.0)
+    state = Plant(VEHICLE).rolling_state(12.0, y=0.4)
+    out = controller.step(state, plan, 0.0)
+    distance = np.hypot(*(state[[S.X, S.Y]] - out.target))
+    assert distance == pytest.approx(abs(out.lateral_error), abs=1e-3)
+    # 0.4 m inside the circle, up to the plan curve's 3 cm at its start (see the test below)
+    assert out.lateral_error == pytest.approx(0.4, abs=0.05)
+
+
 def test_plan_curve_passes_through_the_plan_and_continues_behind_it():
     plan = _circle_plan(30.0, 10.0, duration=3.0)
     curve = plan_curve(plan)
