@@ -256,10 +256,16 @@ class NlpPlanner:
         shifted = self._shifted_guess(request)
         guess = shifted or {"x0": self._rollout_guess(request, params)}
         v_max = stage_speed_bounds(request, None)
+        steer_bound = self.model == "kinematic-bicycle" and self.settings.lateral_steer_bound
+        # The guess's states depend on x0 and its controls only, not on the obstacle or speed
+        # parameters packed below (the rollout guess is rebuilt with zero controls again).
+        guess_states = (
+            np.asarray(self._trajectory(guess["x0"], params))
+            if request.obstacles or self.settings.stage_speed_bounds or steer_bound
+            else None
+        )
         if request.obstacles or self.settings.stage_speed_bounds:
-            sigma = np.asarray(self._trajectory(guess["x0"], params))[
-                :, DI.S if self.model == "double-integrator" else KB.S
-            ]
+            sigma = guess_states[:, DI.S if self.model == "double-integrator" else KB.S]
             v_max = stage_speed_bounds(
                 request,
                 sigma if self.settings.stage_speed_bounds else None,
@@ -276,12 +282,12 @@ class NlpPlanner:
             )
             if shifted is None:
                 guess = {"x0": self._rollout_guess(request, params)}
-        if self.model == "kinematic-bicycle" and self.settings.lateral_steer_bound:
+        if steer_bound:
             # The speed each control acts at: the guess's, or the stage's target when lower
             # (a guess coasting into a tight curve would otherwise forbid the steering it needs).
-            guess_speeds = np.asarray(self._trajectory(guess["x0"], params))[:-1, KB.V]
             targets = np.concatenate([[request.v0], v_max[:-1]])
-            lbx, ubx = self._variable_bounds(request, np.minimum(guess_speeds, targets))
+            speeds = np.minimum(guess_states[:-1, KB.V], targets)
+            lbx, ubx = self._variable_bounds(request, speeds)
         try:
             if self.mode == "converged":
                 solver = self._warm_solver if shifted else self._solver
