@@ -81,8 +81,6 @@ class ScpPlanner:
         self.steps = round(self.horizon.horizon / self.horizon.step)
         self._build()
         self._previous: Plan | None = None
-        self._profile_of: PlanRequest | None = None  # the request self._profile belongs to
-        self._profile = np.zeros(0)
 
     def _build(self) -> None:
         K, slots, s = self.steps, self.settings.obstacle_slots, self.settings
@@ -167,21 +165,21 @@ class ScpPlanner:
         p["g0"].value, p["gx"].value, p["gy"].value = g0, gx, gy
         p["x_bar"].value, p["u_bar"].value = states, controls
 
-    def speed_targets(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
+    def speed_targets(
+        self, request: PlanRequest, states: np.ndarray, profile: np.ndarray | None
+    ) -> np.ndarray:
         """v_max per stage (K,), m/s: the request's one value, or per-stage bounds from the
-        rollout's arc lengths with ``stage_speed_bounds`` (as planner_nlp)."""
+        rollout's arc lengths with ``stage_speed_bounds`` (as planner_nlp); ``profile`` is the
+        request's :func:`nearlimit.horizon.stage_speed_profile`, computed once per plan."""
         if not self.settings.stage_speed_bounds:
             return stage_speed_bounds(request, None)
-        if self._profile_of is not request:
-            factor = self.settings.stage_speed_factor
-            self._profile = stage_speed_profile(request, speed_factor=factor)
-            self._profile_of = request
-        return stage_speed_bounds(request, states[:, DI.S], profile=self._profile)
+        return stage_speed_bounds(request, states[:, DI.S], profile=profile)
 
     def nonlinear_cost(
-        self, request: PlanRequest, states, controls, coefficients, mask
+        self, request: PlanRequest, states, controls, coefficients, mask, speed_target
     ) -> dict[str, float]:
-        """Cost terms of the nonlinear problem (the one planner_nlp solves) for a rollout."""
+        """Cost terms of the nonlinear problem (the one planner_nlp solves) for a rollout;
+        ``speed_target`` (K,) m/s is v_max per stage."""
         w_v, w_x, w_y, w_o, w_u = self.settings.weights
         nxt = states[1:]
         px, py = request.reference(nxt[:, DI.S])
@@ -190,9 +188,7 @@ class ScpPlanner:
         values = mask * (c0 + c1 * X + c2 * Y + c3 * X * X + c4 * X * Y + c5 * Y * Y)
         slack = np.maximum(np.max(values, axis=1, initial=0.0), 0.0)
         return {
-            "speed": float(
-                w_v * np.sum((self.speed_targets(request, states) - nxt[:, DI.VX]) ** 2)
-            ),
+            "speed": float(w_v * np.sum((speed_target - nxt[:, DI.VX]) ** 2)),
             "x": float(w_x * np.sum((nxt[:, DI.X] - px) ** 2)),
             "y": float(w_y * np.sum((nxt[:, DI.Y] - py) ** 2)),
             "obstacle": float(w_o * np.sum(slack**2)),
@@ -219,6 +215,11 @@ class ScpPlanner:
             self._initial_controls(request), [request.a_min, -np.inf], [request.a_max, np.inf]
         )
         states = rollout(x0, controls, request.step, self.gamma)
+        profile = (
+            stage_speed_profile(request, speed_factor=self.settings.stage_speed_factor)
+            if self.settings.stage_speed_bounds
+            else None
+        )
         accepted, iterations, solver_time, status = False, 0, 0.0, "not solved"
         for iterations in range(1, self.settings.max_iterations + 1):  # noqa: B007 - reported
             coefficients, mask = stage_parabolas(
@@ -228,7 +229,7 @@ class ScpPlanner:
                 self.settings.obstacle_window,
             )
             self._set_parameters(request, states, controls, coefficients, mask, env)
-            p["v_max"].value = self.speed_targets(request, states)
+            p["v_max"].value = self.speed_targets(request, states, profile)
             try:
                 with warnings.catch_warnings():
                     # CVXPY warns on an inaccurate solution; the status check below handles it.
@@ -258,7 +259,8 @@ class ScpPlanner:
         coefficients, mask = stage_parabolas(
             request, states[:, DI.S], self.settings.obstacle_slots, self.settings.obstacle_window
         )
-        terms = self.nonlinear_cost(request, states, controls, coefficients, mask)
+        speed_target = self.speed_targets(request, states, profile)
+        terms = self.nonlinear_cost(request, states, controls, coefficients, mask, speed_target)
         margins = env.margins(controls, request.v0)
         plan = Plan(
             t=request.time + request.step * np.arange(self.steps + 1),
