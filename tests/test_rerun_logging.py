@@ -28,27 +28,20 @@ radius = 0.5
 """
 
 
+def _run_recorded(scenario, out, recording) -> int:
+    """``nearlimit run`` of the nlp planner with a Rerun recording; its exit code."""
+    return main(
+        ["run", str(scenario), "--planner", "nlp", "--out", str(out), "--rerun", str(recording)]
+    )
+
+
 @pytest.fixture(scope="module")
 def logged_run(tmp_path_factory):
     directory = tmp_path_factory.mktemp("rerun")
     scenario = directory / "curve.toml"
     scenario.write_text(CURVE)
     recording = directory / "run.rrd"
-    assert (
-        main(
-            [
-                "run",
-                str(scenario),
-                "--planner",
-                "nlp",
-                "--out",
-                str(directory / "out"),
-                "--rerun",
-                str(recording),
-            ]
-        )
-        == 0
-    )
+    assert _run_recorded(scenario, directory / "out", recording) == 0
     reader = rrc.RrdReader(recording)
     chunks = reader.store().stream().to_chunks()
     trace = np.genfromtxt(directory / "out" / "trace.csv", delimiter=",", names=True)
@@ -118,20 +111,6 @@ def test_unwritable_file_does_not_stop_the_run(tmp_path, capsys):
     scenario.write_text(CURVE)
     blocker = tmp_path / "not-a-directory"
     blocker.write_text("a file where a directory should be")
-    assert (
-        main(
-            [
-                "run",
-                str(scenario),
-                "--planner",
-                "nlp",
-                "--out",
-                str(tmp_path / "out"),
-                "--rerun",
-                str(blocker / "run.rrd"),
-            ]
-        )
-        == 0
-    )
+    assert _run_recorded(scenario, tmp_path / "out", blocker / "run.rrd") == 0
     assert "cannot write" in capsys.readouterr().err
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["finished"]
