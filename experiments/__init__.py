@@ -1,1 +1,9 @@
-"""Scenarios, the paper's experiments, benchmarks and the ``nearlimit`` command line."""
+"""Scenarios, comparisons, the paper's experiments, benchmarks and the ``nearlimit`` command line.
+
+Holds: ``scenario`` (scenario files, built-ins in ``scenarios/``), ``planners`` (planners and
+controllers by name), ``setup`` (the closed loop's switches), ``comparison`` (running planners
+on a scenario), ``tables`` (the printed tables), ``ablation``, ``bench``, ``plots``,
+``envelope_figures`` and ``cli``.
+
+May import: everything.
+"""

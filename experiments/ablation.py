@@ -13,8 +13,9 @@ from __future__ import annotations
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, replace
 
-from experiments.comparison import Setup, paper_setup, run_planner
+from experiments.comparison import run_planner
 from experiments.scenario import load_scenario
+from experiments.setup import Setup, paper_setup
 
 
 def ablation_steps() -> list[tuple[str, Setup]]:

@@ -63,8 +63,9 @@ def _cmd_envelope_identify(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from experiments.envelope_figures import plot_all
+    from identification.fit import fit_envelope
+    from identification.sampling import IdentificationConfig, sample_accelerations
     from nearlimit import __version__
-    from sim.identify import IdentificationConfig, fit_envelope, sample_accelerations
     from sim.vehicle import VehicleParams
 
     defaults = IdentificationConfig()
@@ -124,7 +125,7 @@ def _rerun_path(args: argparse.Namespace, planner_name: str, several: bool) -> P
 
 def _setup(args: argparse.Namespace):
     """The closed-loop :class:`~experiments.comparison.Setup` the run options ask for."""
-    from experiments.comparison import Setup
+    from experiments.setup import Setup
 
     return Setup(
         controller=args.controller,
@@ -142,27 +143,23 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: 
 
     from experiments.comparison import run_planner
 
-    observers, recording, observer = [], None, None
-    if rerun_file is not None or getattr(args, "rerun_spawn", False):
-        import rerun as rr
+    recording = None
+    if rerun_file is not None or args.rerun_spawn:
+        from rerun_logging.recording import open_recording
 
-        from rerun_logging.observer import RerunObserver, default_blueprint, save_recording
-
-        recording = rr.RecordingStream("nearlimit", recording_id=f"{scenario.name}-{planner_name}")
-        written = save_recording(recording, rerun_file) if rerun_file is not None else False
-        if getattr(args, "rerun_spawn", False):
-            try:
-                recording.spawn(default_blueprint=default_blueprint())
-            except Exception as err:  # no viewer installed: say so, keep the run
-                logger.warning("cannot spawn a Rerun viewer: %s", err)
-        if written or getattr(args, "rerun_spawn", False):
-            observer = RerunObserver(recording, scenario.path, scenario.obstacles)
-            observers.append(observer)
-        elif rerun_file is not None:
+        recording = open_recording(
+            f"{scenario.name}-{planner_name}",
+            scenario.path,
+            scenario.obstacles,
+            rerun_file,
+            spawn=args.rerun_spawn,
+        )
+        if recording is None and rerun_file is not None:
             print(
                 f"nearlimit: cannot write {rerun_file}; the run goes on without a recording",
                 file=sys.stderr,
             )
+    observers = [recording.observer] if recording is not None else []
     with tqdm(
         total=round(scenario.path.length),
         unit="m",
@@ -182,11 +179,12 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: 
             observers,
             progress,
         )
-    if observer is not None:
-        observer.close()
-        recording.disconnect()
-        if rerun_file is not None:
-            print(f"wrote the Rerun recording {rerun_file} (open it with: rerun {rerun_file})")
+    if recording is not None:
+        recording.close()
+        if recording.file is not None:
+            print(
+                f"wrote the Rerun recording {recording.file} (open it with: rerun {recording.file})"
+            )
     return result, summary
 
 
@@ -204,9 +202,9 @@ def _write_trace(result, path: Path) -> None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from experiments.comparison import summary_table
     from experiments.plots import plot_comparison
     from experiments.scenario import load_scenario
+    from experiments.tables import summary_table
     from nearlimit.envelope import envelope_preset
     from nearlimit.qss import qss_profile
 
@@ -231,9 +229,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from experiments.comparison import summary_table
     from experiments.plots import plot_comparison
     from experiments.scenario import load_scenario
+    from experiments.tables import summary_table
     from nearlimit.envelope import envelope_preset
     from nearlimit.qss import qss_profile
 

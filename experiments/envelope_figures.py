@@ -12,7 +12,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from sim.identify import _UNIT, AccelerationSamples, EnvelopeFit, region_radius
+from identification.fit import UNIT, EnvelopeFit, region_radius
+from identification.sampling import AccelerationSamples
 
 
 def _hull_outline(points: np.ndarray) -> np.ndarray:
@@ -24,7 +25,7 @@ def _region_outline(fit: EnvelopeFit, speed: float) -> np.ndarray:
     e = fit.envelope
     slope, rhs = e.polygon_a[0][0], e.polygon_b[0]
     r = region_radius(e.alpha, e.beta, slope, rhs, e.a_min(speed), e.a_max(speed))
-    points = r[:, None] * _UNIT
+    points = r[:, None] * UNIT
     return np.vstack([points, points[:1]])
 
 

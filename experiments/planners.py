@@ -10,7 +10,7 @@ from nearlimit.horizon import HorizonConfig
 from nearlimit.planning import Planner
 
 if TYPE_CHECKING:
-    from sim.controller import LowLevelController
+    from controllers.speed_loop import LowLevelController
     from sim.vehicle import VehicleParams
 
 AVAILABLE = {
@@ -33,11 +33,12 @@ class UnknownPlannerError(ValueError):
 def make_controller(
     name: str, vehicle: VehicleParams, mu: float, period: float, friction_cap: bool = True
 ) -> LowLevelController:
-    """A low-level controller by name: ``stanley`` (:mod:`sim.stanley`) or ``paper``
-    (the paper's look-ahead PID, :mod:`sim.controller`); ``friction_cap`` as
-    :class:`sim.controller.SpeedLoopGains`."""
-    from sim.controller import PaperController, SpeedLoopGains
-    from sim.stanley import StanleyController
+    """A low-level controller by name: ``stanley`` (:mod:`controllers.stanley`) or ``paper``
+    (the paper's look-ahead PID, :mod:`controllers.paper_pid`); ``friction_cap`` as
+    :class:`controllers.speed_loop.SpeedLoopGains`."""
+    from controllers.paper_pid import PaperController
+    from controllers.speed_loop import SpeedLoopGains
+    from controllers.stanley import StanleyController
 
     speed = SpeedLoopGains(friction_cap=friction_cap)
     if name == "stanley":
@@ -65,7 +66,7 @@ def make_planner(
             raise UnknownPlannerError(
                 "planner 'qss-tracker' needs the scenario (it follows the reference path itself)"
             )
-        from nearlimit.qss import QssTracker
+        from planner_qss import QssTracker
 
         return QssTracker(scenario.path, envelope.scaled(scenario.mu), name=name)
     if name == "scp":

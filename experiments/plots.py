@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from closed_loop.runner import RunResult
 from nearlimit.qss import SpeedProfile
-from sim.runner import RunResult
 
 
 def _save(fig, path: Path) -> Path:

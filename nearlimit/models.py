@@ -6,7 +6,9 @@
   s_dot = v.
 
 Both return a list-free 1-d result: a numpy array for numpy input, a CasADi column for
-symbolic input (via :func:`nearlimit.symbolic.vertcat`). Integrators take any such ``f``.
+symbolic input (via :func:`numerics.symbolic.vertcat`); CasADi must be in its numpy mode
+(:func:`numerics.symbolic.casadi_numpy`) while they are called on symbols. The integrators of
+:mod:`numerics.integrate` take any such ``f``.
 """
 
 from __future__ import annotations
@@ -16,9 +18,7 @@ from enum import IntEnum
 import numpy as np
 
 from nearlimit.planning import DI
-from nearlimit.symbolic import enable_casadi_numpy, vertcat
-
-enable_casadi_numpy()
+from numerics.symbolic import vertcat
 
 
 class DIU(IntEnum):
@@ -86,17 +86,3 @@ def kinematic_bicycle(state, control, cg_to_front: float, cg_to_rear: float):
         control[KBU.A],
         v,
     )
-
-
-def euler_step(f, state, control, step: float, *params):
-    """Explicit Euler: x + h f(x, u, *params) (the paper's discretization, eq. (11b))."""
-    return state + step * f(state, control, *params)
-
-
-def rk4_step(f, state, control, step: float, *params):
-    """Classical Runge-Kutta step of ``f(x, u, *params)``."""
-    k1 = f(state, control, *params)
-    k2 = f(state + step / 2 * k1, control, *params)
-    k3 = f(state + step / 2 * k2, control, *params)
-    k4 = f(state + step * k3, control, *params)
-    return state + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)

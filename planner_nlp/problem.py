@@ -37,9 +37,7 @@ from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.models import DIU, KB, double_integrator, kinematic_bicycle
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
-from nearlimit.symbolic import enable_casadi_numpy
-
-enable_casadi_numpy()
+from numerics.symbolic import casadi_numpy
 
 Model = Literal["double-integrator", "kinematic-bicycle"]
 SLACKS = ("O_tol",)
@@ -116,6 +114,7 @@ def piecewise_eval(sigma, knots, coeffs):
     return value
 
 
+@casadi_numpy()
 def build_problem(
     model: Model,
     steps: int,

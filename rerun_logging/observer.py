@@ -30,10 +30,10 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from closed_loop.runner import StepRecord
 from nearlimit.obstacles import CircleObstacle
 from nearlimit.path import ReferencePath
 from sim.plant import S
-from sim.runner import StepRecord
 from sim.vehicle import VehicleParams
 
 logger = logging.getLogger(__name__)

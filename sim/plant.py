@@ -12,6 +12,7 @@ available, JIT-compiled so that many steps run in one call.
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import shutil
@@ -22,14 +23,12 @@ from enum import IntEnum
 import casadi as ca
 import numpy as np
 
-from nearlimit.models import rk4_step
-from nearlimit.symbolic import enable_casadi_numpy
+from numerics.integrate import rk4_step
+from numerics.symbolic import casadi_numpy
 from sim.tire import combined_forces
 from sim.vehicle import VehicleParams
 
 logger = logging.getLogger(__name__)
-
-enable_casadi_numpy()
 
 
 class S(IntEnum):
@@ -204,11 +203,20 @@ class PlantStateError(ValueError):
     """A plant state or input that is not finite, or has the wrong shape."""
 
 
+@functools.cache
+def _warn_no_compiler() -> None:
+    """Say once per process that the plant falls back to CasADi's virtual machine."""
+    logger.warning(
+        "no C compiler (gcc or cc) found: the plant runs on CasADi's virtual machine, "
+        "about 2x slower than compiled (install gcc to compile it)"
+    )
+
+
 def _jit_options() -> dict:
     """CasADi JIT through the system C compiler when one is present, else the SX virtual machine.
 
-    Measured (benchmarks/bench_plant.py): the compiled step runs about 2x faster than the
-    virtual machine; -O1 compiles in 0.3 s and runs as fast as -O3.
+    Measured (``nearlimit bench``, README "The simulated car"): the compiled step runs about 2x
+    faster than the virtual machine; -O1 compiles in 0.3 s and runs as fast as -O3.
     """
     if shutil.which("gcc") or shutil.which("cc"):
         return {
@@ -220,7 +228,7 @@ def _jit_options() -> dict:
                 "directory": tempfile.gettempdir() + os.sep,
             },
         }
-    logger.info("no C compiler found: the plant runs on CasADi's virtual machine (slower)")
+    _warn_no_compiler()
     return {}
 
 
@@ -254,7 +262,8 @@ class Plant:
         x = ca.SX.sym("x", N_STATES)
         u = ca.SX.sym("u", N_INPUTS)
         m = ca.SX.sym("mu")
-        xdot, outs = dynamics(x, u, self.vehicle, m)
+        with casadi_numpy():
+            xdot, outs = dynamics(x, u, self.vehicle, m)
         if hold_body:
             # Body position and velocities frozen; wheels, roll and pitch still evolve.
             xdot = [0.0 if i <= S.YAW_RATE else xdot[i] for i in range(N_STATES)]
@@ -273,7 +282,7 @@ class Plant:
             _jit_options() if jit else {},
         )
         # CasADi's buffer interface evaluates without Python-side conversions: the call
-        # overhead drops from ~60 us to a few us (measured, benchmarks/bench_plant.py).
+        # overhead drops from ~60 us to a few us (measured with ``nearlimit bench``).
         self._x_in = np.zeros(N_STATES)
         self._x_out = np.zeros(N_STATES)
         self._u_in = np.zeros(N_INPUTS * self.block)

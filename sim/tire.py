@@ -3,7 +3,7 @@
 Zero camber, no turn slip, scaling factors from :class:`~sim.tire_params.TireParams`.
 Every function is written with numpy operations only, so it evaluates numpy arrays
 (vectorized, broadcasting) and CasADi SX/MX symbols alike (CasADi's numpy mode, see
-:mod:`nearlimit.symbolic`): the plant is compiled from these same functions.
+:mod:`numerics.symbolic`): the plant is compiled from these same functions.
 
 Sign conventions (DESIGN.md): ``kappa`` is the slip ratio, positive when driving; ``alpha``
 is the slip angle with the paper's sign, positive alpha pushes the tire toward +y (left).

@@ -7,6 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from closed_loop.runner import RunConfig, run_closed_loop
+from closed_loop.summary import summarize
+from controllers.paper_pid import PaperController
+from controllers.stanley import StanleyController
 from experiments.cli import main
 from experiments.scenario import load_scenario
 from nearlimit.envelope import AccelerationEnvelope, identified_envelope
@@ -14,11 +18,7 @@ from nearlimit.fallback import braking_plan
 from nearlimit.path import Arc, ReferencePath, Straight
 from nearlimit.planning import Plan
 from nearlimit.qss import qss_profile
-from sim.controller import PaperController
-from sim.metrics import summarize
 from sim.plant import Plant, S
-from sim.runner import RunConfig, run_closed_loop
-from sim.stanley import StanleyController
 from sim.vehicle import VehicleParams
 
 ENV = identified_envelope()
@@ -85,7 +85,7 @@ def test_controller_tracks_a_constant_speed_straight_and_limits_steering_rate(co
 
 def test_run_options_reach_the_closed_loop_setup():
     from experiments.cli import _setup, build_parser
-    from experiments.comparison import Setup
+    from experiments.setup import Setup
 
     parse = build_parser().parse_args
     assert _setup(parse(["run", "paper-lap"])) == Setup()
@@ -106,7 +106,7 @@ def test_ablation_goes_from_the_paper_to_the_defaults_one_change_at_a_time():
     from dataclasses import asdict
 
     from experiments.ablation import ablation_steps
-    from experiments.comparison import Setup, paper_setup
+    from experiments.setup import Setup, paper_setup
 
     steps = [setup for _, setup in ablation_steps()]
     assert steps[0] == paper_setup() and steps[-1] == Setup()
@@ -224,7 +224,7 @@ def test_unknown_planner_and_bad_scenario_are_clear_errors(tmp_path, capsys):
 
 def test_qss_tracker_reaches_sqrt_beta_r_in_the_circle_and_accelerates_in_closed_form():
     from nearlimit.horizon import prepare_request
-    from nearlimit.qss import QssTracker
+    from planner_qss import QssTracker
 
     env = _constant_envelope()
     path = ReferencePath.from_segments([Straight(150.0), Arc(30.0, np.pi), Straight(20.0)])

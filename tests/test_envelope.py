@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from identification.fit import boundary_share_inside, fit_envelope, hull_radius, region_radius
+from identification.sampling import IdentificationConfig, hold_time_study, sample_accelerations
 from nearlimit.envelope import (
     MARGIN_NAMES,
     AccelerationEnvelope,
@@ -10,15 +12,6 @@ from nearlimit.envelope import (
     envelope_preset,
     identified_envelope,
     paper_envelope,
-)
-from sim.identify import (
-    IdentificationConfig,
-    boundary_share_inside,
-    fit_envelope,
-    hold_time_study,
-    hull_radius,
-    region_radius,
-    sample_accelerations,
 )
 from sim.vehicle import GRAVITY, VehicleParams
 

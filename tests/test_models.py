@@ -6,15 +6,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nearlimit.models import (
-    KB,
-    bicycle_slip,
-    double_integrator,
-    euler_step,
-    kinematic_bicycle,
-    rk4_step,
-)
+from nearlimit.models import KB, bicycle_slip, double_integrator, kinematic_bicycle
 from nearlimit.planning import DI
+from numerics.integrate import euler_step, rk4_step
+from numerics.symbolic import casadi_numpy
 
 LF, LR = 1.156, 1.423
 
@@ -90,16 +85,26 @@ def test_euler_step_is_explicit_euler():
 )
 def test_numpy_and_casadi_evaluations_agree(state, control):
     xs, us = ca.SX.sym("x", 7), ca.SX.sym("u", 2)
-    di = ca.Function("di", [xs, us], [double_integrator(xs, us, 0.56)])
+    with casadi_numpy():
+        di = ca.Function("di", [xs, us], [double_integrator(xs, us, 0.56)])
     assert np.allclose(
         np.asarray(di(state, control)).ravel(),
         double_integrator(np.array(state), np.array(control), 0.56),
     )
     xb, ub = ca.SX.sym("x", 5), ca.SX.sym("u", 2)
-    kb = ca.Function("kb", [xb, ub], [kinematic_bicycle(xb, ub, LF, LR)])
+    with casadi_numpy():
+        kb = ca.Function("kb", [xb, ub], [kinematic_bicycle(xb, ub, LF, LR)])
     bicycle_state = np.array(state[:5])
     bicycle_control = np.array([control[0], np.clip(control[1], -0.6, 0.6)])
     assert np.allclose(
         np.asarray(kb(bicycle_state, bicycle_control)).ravel(),
         kinematic_bicycle(bicycle_state, bicycle_control, LF, LR),
     )
+
+
+def test_casadi_numpy_mode_is_scoped():
+    """Importing the project and building with it leaves a user's CasADi numpy mode alone."""
+    before = ca.GlobalOptions.getNumpyMode()
+    with casadi_numpy():
+        assert ca.GlobalOptions.getNumpyMode() == 1
+    assert ca.GlobalOptions.getNumpyMode() == before

@@ -1,13 +1,13 @@
-"""The geometric tracking controller (sim.stanley) against closed forms and the plant."""
+"""The geometric tracking controller (controllers.stanley) against closed forms and the plant."""
 
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from controllers.stanley import StanleyController, SteadyStateSteering, plan_curve
 from nearlimit.planning import Plan
 from sim.plant import Plant, S
-from sim.stanley import StanleyController, SteadyStateSteering, plan_curve
 from sim.tire import cornering_stiffness
 from sim.vehicle import VehicleParams
 

@@ -38,9 +38,9 @@ from functools import cached_property
 
 import numpy as np
 
+from controllers.speed_loop import LowLevelController
 from nearlimit.path import PathError, ReferencePath
 from nearlimit.planning import Plan
-from sim.controller import LowLevelController
 from sim.plant import S
 from sim.tire import pure_lateral
 from sim.vehicle import VehicleParams

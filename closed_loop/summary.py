@@ -6,10 +6,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from closed_loop.runner import RunResult
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.obstacles import footprint_clearance
 from nearlimit.qss import qss_profile
-from sim.runner import RunResult
 from sim.vehicle import VehicleParams
 
 

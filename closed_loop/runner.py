@@ -23,12 +23,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers.paper_pid import PaperController
+from controllers.speed_loop import ControlOutput
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.horizon import HorizonConfig, prepare_request
 from nearlimit.obstacles import CircleObstacle, PlacedObstacle, place_obstacle
 from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, Plan, Planner, PlanRequest
-from sim.controller import ControlOutput, PaperController
 from sim.plant import Plant, PlantOutputs, PlantStateError, S
 from sim.vehicle import VehicleParams
 

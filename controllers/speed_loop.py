@@ -1,22 +1,12 @@
-"""Low-level control (paper section V): the speed loop every controller shares, and the
-paper's look-ahead lateral PID.
+"""The speed loop every low-level controller shares, and the steering-law base class.
 
 - Speed (:class:`SpeedLoop`): u = a_plan(t) (feed-forward) + PI on v_plan(t) - v_x, limited by a
-  friction-circle cap (DESIGN.md pitfall 2): the commanded longitudinal acceleration may use
-  only what the measured lateral acceleration v_x r leaves of the tire limit mu g. Turned
+  friction-circle cap (docs/design.md, pitfall 2): the commanded longitudinal acceleration may
+  use only what the measured lateral acceleration v_x r leaves of the tire limit mu g. Turned
   into wheel torques through the drivetrain (rear drive, 66/34 brakes, torque and power
   limits), with the air drag added to the drive force.
-- Steering (:class:`PaperController`): the position predicted tau = 0.2 s ahead,
-  X_hat = X + tau v_x cos(psi_hat), Y_hat = Y + tau v_x sin(psi_hat), psi_hat = psi + tau r / 2
-  (the paper prints cos in Y_hat by a typo), is compared with the plan's position at t + tau;
-  a PID on the lateral part of that error (along the car's left normal) gives the steering
-  angle. Every controller's steering is rate-limited to 12 rad/s and bounded to the car's
-  steering limit (:meth:`LowLevelController.step`).
-
-Gains of the paper's controller were chosen by a sweep on the paper's path with the
-real-time double-integrator planner (README "Closed loop"): the smallest proportional gain
-that kept the lateral error below 0.5 m on the first half circle, derivative for damping, a
-small integral. :mod:`sim.stanley` holds the geometric tracking controller.
+- Steering (:class:`LowLevelController`): a subclass's steering law, rate-limited to the car's
+  12 rad/s and bounded to its steering limit (:meth:`LowLevelController.step`).
 """
 
 from __future__ import annotations
@@ -39,17 +29,6 @@ class SpeedLoopGains:
     friction_margin: float = 0.95  # share of mu g the friction-circle cap allows
     friction_cap: bool = True  # DESIGN.md pitfall 2
     integral_limit: float = 2.0  # m, anti-windup bound on the speed integral
-
-
-@dataclass(frozen=True)
-class PaperControllerGains:
-    """Gains of the paper's look-ahead lateral PID (see module docstring)."""
-
-    look_ahead: float = 0.2  # s, tau
-    lateral_kp: float = 0.5  # rad per m
-    lateral_ki: float = 0.1  # rad per (m s)
-    lateral_kd: float = 0.05  # rad per (m/s)
-    integral_limit: float = 2.0  # m s, anti-windup bound on the lateral integral
 
 
 @dataclass(frozen=True)
@@ -160,42 +139,3 @@ class LowLevelController:
         inputs = np.zeros(N_INPUTS)
         inputs[:4], inputs[4:8], inputs[8] = drive, brake, steer
         return ControlOutput(inputs, accel, rate, lateral_error, speed_error, target)
-
-
-class PaperController(LowLevelController):
-    """The paper's low-level controller: the speed loop and the look-ahead lateral PID."""
-
-    name = "paper"
-    gains_type = PaperControllerGains
-
-    def _reset_lateral(self) -> None:
-        self.lateral_integral = 0.0
-        self.last_lateral_error: float | None = None
-
-    def lateral(
-        self, state: np.ndarray, plan: Plan, time: float
-    ) -> tuple[float, float, np.ndarray]:
-        """(steering angle before rate limiting, look-ahead lateral error, the plan's position
-        at t + tau), paper section V."""
-        g = self.gains
-        tau = g.look_ahead
-        psi_hat = state[S.PSI] + tau * state[S.YAW_RATE] / 2
-        predicted = np.array(
-            [
-                state[S.X] + tau * state[S.VX] * np.cos(psi_hat),
-                state[S.Y] + tau * state[S.VX] * np.sin(psi_hat),
-            ]
-        )
-        target, _, _, _ = plan.sample(time + tau)
-        normal = np.array([-np.sin(psi_hat), np.cos(psi_hat)])
-        error = float((target - predicted) @ normal)
-        self.lateral_integral = float(
-            np.clip(
-                self.lateral_integral + error * self.period, -g.integral_limit, g.integral_limit
-            )
-        )
-        last = self.last_lateral_error
-        rate = 0.0 if last is None else (error - last) / self.period
-        self.last_lateral_error = error
-        steer = g.lateral_kp * error + g.lateral_ki * self.lateral_integral + g.lateral_kd * rate
-        return steer, error, target

@@ -1,0 +1,7 @@
+"""The closed loop: the plant, a low-level controller and a planner driven together.
+
+Holds: ``runner`` (:func:`run_closed_loop`: plant at 1 ms, controller at 100 Hz, replanning
+every 100 ms with the simulation paused) and ``summary`` (the run summary of docs/design.md).
+
+May import: sim, controllers, nearlimit, numerics.
+"""

@@ -1,0 +1,37 @@
+"""How the closed loop around a planner is set up: our defaults and the paper's switches."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from experiments.planners import CONTROLLERS
+from nearlimit.horizon import HorizonConfig
+
+
+@dataclass(frozen=True)
+class Setup:
+    """How the closed loop around a planner is set up. Each field is one departure from the
+    paper (README "Ablation"); the defaults are ours, :func:`paper_setup` is the paper's."""
+
+    controller: str = CONTROLLERS[0]  # low-level controller: stanley or paper
+    stitching: bool = True  # DESIGN.md pitfall 1
+    friction_cap: bool = True  # DESIGN.md pitfall 2, in the speed loop
+    stage_speed_bounds: bool = True  # DESIGN.md pitfall 4, in planner_nlp and planner_convex
+    stall_escape: bool = True  # nearlimit.escape: a second guess when a plan stops for an obstacle
+    horizon: HorizonConfig = field(default_factory=HorizonConfig)  # pitfalls 3 and 5
+
+
+def paper_setup() -> Setup:
+    """Algorithm 1 and section V as the paper reads: a quintic fit on [s0, s0 + v0 T],
+    kappa_max and v_max = sqrt(mu g / kappa_max) from the fit, plans from the measured state,
+    the look-ahead PID without a friction cap."""
+    return Setup(
+        controller="paper",
+        stitching=False,
+        friction_cap=False,
+        stage_speed_bounds=False,
+        stall_escape=False,
+        horizon=HorizonConfig(
+            reference="poly", window="paper", kappa_source="fit", lateral_limit="paper"
+        ),
+    )
