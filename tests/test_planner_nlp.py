@@ -113,19 +113,32 @@ def test_straight_from_10_mps_accelerates_at_a_max(planners):
         assert plan.speed[-1] <= request.v_max + 1e-6
 
 
+@pytest.mark.parametrize("mode", ["converged", "realtime"])
 @pytest.mark.parametrize("radius", [15.0, 40.0, 120.0])
-def test_speed_on_a_circle_stays_below_the_friction_limit(planners, radius):
+def test_speed_on_a_circle_holds_the_stage_speed_cap(planners, mode, radius):
+    """The cap the planner applies, in closed form (nearlimit.horizon): on a circle the
+    lateral limit sqrt(beta R) is the same at every stage, so the per-stage targets (QSS
+    over the window at ``NlpSettings.stage_speed_factor`` = 0.95 of it) are
+    min(v0 + a_max(v0) T, 0.95 sqrt(beta R)) at every stage; the request's single v_max is
+    min(v0 + a_max(v0) T, sqrt(beta R)), 5.3 % higher. From v0 = 0.8 sqrt(mu g R) the plan
+    accelerates to the cap and holds it: measured within 0.05 % of it (both modes, all
+    three radii). The 1 % tolerance fails if the cap is loosened by 5 % (factor 0.9975:
+    +5.0 %) or the per-stage targets are switched off (v_max: +5.3 %)."""
     path = ReferencePath.from_segments([Arc(radius, 5.0)])
-    limit = np.sqrt(1.0 * GRAVITY * radius)
-    request = _request(path, 5.0, 0.8 * limit)
-    planner = planners["converged"]
+    request = _request(path, 5.0, 0.8 * np.sqrt(1.0 * GRAVITY * radius))
+    v0, horizon = request.v0, request.horizon
+    assert request.v_max == pytest.approx(
+        min(np.sqrt(ENV.beta * radius), v0 + horizon * ENV.a_max(v0)), rel=1e-12
+    )
+    cap = min(0.95 * np.sqrt(ENV.beta * radius), v0 + horizon * ENV.a_max(v0))
+    assert cap < 0.9 * np.sqrt(GRAVITY * radius)  # well below the friction limit mu g
+    planner = planners[mode]
     planner.reset()
     plan = planner.plan(request)
-    # v_max takes the envelope's lateral limit beta (below mu g) by default.
-    assert request.v_max == pytest.approx(
-        min(np.sqrt(ENV.beta * radius), request.v0 + 3 * request.a_max)
-    )
-    assert plan.speed.max() <= limit + 0.3  # v_tol is a soft bound: small overshoot allowed
+    assert plan.success, plan.message
+    assert plan.speed_target == pytest.approx(np.full(request.steps, cap), rel=1e-9)
+    assert plan.speed.max() <= 1.01 * cap
+    assert plan.speed[-1] >= 0.99 * cap  # it does reach the cap: the bound is not idle
 
 
 def test_plan_goes_around_an_obstacle_on_the_path(planners):
