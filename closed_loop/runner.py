@@ -1,7 +1,7 @@
 """The closed loop: plant at 1 ms, controller at 100 Hz, replanning every 100 ms.
 
 As the paper (section V) the simulation is paused while the planner solves; the wall time
-of each solve is recorded. Plans are **stitched** by default (DESIGN.md pitfall 1): each
+of each solve is recorded. Plans are **stitched** by default (docs/design.md, pitfall 1): each
 request starts from the previous plan's state at the current time, and from the measured
 state when they differ by more than ``stitch_position`` m or ``stitch_speed`` m/s;
 ``stitching=False`` plans from the measured state as the paper's Algorithm 1 reads.

@@ -1,4 +1,4 @@
-"""The run summary of DESIGN.md ("Run summary"), computed from a closed-loop trace."""
+"""The run summary of docs/design.md ("Run summary"), computed from a closed-loop trace."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from sim.vehicle import VehicleParams
 
 @dataclass(frozen=True)
 class RunSummary:
-    """DESIGN.md's run summary (summary.json), plus max sideslip and stitch resets."""
+    """The run summary (summary.json), every field as docs/design.md "Run summary" lists it."""
 
     scenario: str
     planner: str

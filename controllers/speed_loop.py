@@ -27,7 +27,7 @@ class SpeedLoopGains:
     kp: float = 1.5  # (m/s^2) per (m/s)
     ki: float = 0.3  # (m/s^2) per m
     friction_margin: float = 0.95  # share of mu g the friction-circle cap allows
-    friction_cap: bool = True  # DESIGN.md pitfall 2
+    friction_cap: bool = True  # docs/design.md, pitfall 2
     integral_limit: float = 2.0  # m, anti-windup bound on the speed integral
 
 

@@ -19,7 +19,7 @@ alpha_r are the slip angles at which each axle (static load plus the roll spring
 of the load transfer) delivers its share of m v^2 kappa (:class:`SteadyStateSteering`; in the linear range this is
 (L + K_us v^2) kappa with the understeer gradient K_us). Tracking at the CoG with the course
 angle avoids counting curvature twice, which a front-axle Stanley with an added L kappa does
-(DESIGN.md pitfall 7).
+(docs/design.md, pitfall 7).
 
 Linearized around the path with a kinematic course response, the error dynamics are
 e'' + (v k_course / L) e' + (k_lateral v / L) e = 0 for small e: the defaults give a damping

@@ -151,7 +151,7 @@ def rebuild_requests(recorded: list[RecordedRequest]):
 
 @dataclass(frozen=True)
 class PlannerBench:
-    """One planner over the recorded requests (DESIGN.md "Benchmark report")."""
+    """One planner over the recorded requests (docs/design.md "Benchmark report")."""
 
     median_ms: float  # wall time of plan(), median
     p95_ms: float

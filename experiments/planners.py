@@ -1,5 +1,5 @@
 """Planners and low-level controllers by name, as the command line and the experiments know
-them (DESIGN.md)."""
+them (docs/design.md "Planner interface")."""
 
 from __future__ import annotations
 

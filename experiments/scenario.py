@@ -1,4 +1,4 @@
-"""Scenario files (TOML, DESIGN.md "Scenario file") and the built-in scenarios.
+"""Scenario files (TOML, docs/design.md "Scenario file") and the built-in scenarios.
 
 A scenario is a reference path (segments or points), road friction, the start speed, an
 optional duration limit and circular obstacles. Every error names the file, the field and

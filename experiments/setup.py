@@ -14,9 +14,9 @@ class Setup:
     paper (README "Ablation"); the defaults are ours, :func:`paper_setup` is the paper's."""
 
     controller: str = CONTROLLERS[0]  # low-level controller: stanley or paper
-    stitching: bool = True  # DESIGN.md pitfall 1
-    friction_cap: bool = True  # DESIGN.md pitfall 2, in the speed loop
-    stage_speed_bounds: bool = True  # DESIGN.md pitfall 4, in planner_nlp and planner_convex
+    stitching: bool = True  # docs/design.md, pitfall 1
+    friction_cap: bool = True  # docs/design.md, pitfall 2, in the speed loop
+    stage_speed_bounds: bool = True  # docs/design.md, pitfall 4, in planner_nlp and planner_convex
     stall_escape: bool = True  # nearlimit.escape: a second guess when a plan stops for an obstacle
     horizon: HorizonConfig = field(default_factory=HorizonConfig)  # pitfalls 3 and 5
 

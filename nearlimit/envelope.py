@@ -109,7 +109,7 @@ class AccelerationEnvelope:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The envelope file's content (DESIGN.md, "Envelope file")."""
+        """The envelope file's content (docs/design.md, "Envelope file")."""
         return {
             "alpha": self.alpha,
             "beta": self.beta,
@@ -160,7 +160,7 @@ class AccelerationEnvelope:
 
 
 def paper_envelope() -> AccelerationEnvelope:
-    """The paper's numbers for its car (section III; DESIGN.md "The paper's numbers")."""
+    """The paper's numbers for its car (section III; docs/design.md "The paper's numbers")."""
     return AccelerationEnvelope(
         alpha=9.4,
         beta=9.0,

@@ -5,7 +5,7 @@ the horizon, least-squares fits p_X, p_Y in sigma = s - s0, the maximum curvatur
 speed bound v_max and the relevant obstacles, packed into a
 :class:`~nearlimit.planning.PlanRequest`.
 
-Three choices differ from the paper's letter (the first two after DESIGN.md "Pitfalls"),
+Three choices differ from the paper's letter (the first two after docs/design.md "Pitfalls"),
 each with the paper's behaviour kept as an option of :class:`HorizonConfig`:
 
 - ``window="extended"`` fits on [s0 - 2 m, s0 + (v0 + a_max T / 2) T + 5 m] (the paper's
@@ -45,7 +45,7 @@ _KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(m
 
 @dataclass(frozen=True)
 class HorizonConfig:
-    """Settings of Algorithm 1 (defaults: the paper's T and h, DESIGN.md's pitfall fixes)."""
+    """Settings of Algorithm 1 (defaults: the paper's T and h, the pitfall fixes of docs/design.md)."""
 
     horizon: float = 3.0  # s, T
     step: float = 0.2  # s, h

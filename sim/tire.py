@@ -5,7 +5,7 @@ Every function is written with numpy operations only, so it evaluates numpy arra
 (vectorized, broadcasting) and CasADi SX/MX symbols alike (CasADi's numpy mode, see
 :mod:`numerics.symbolic`): the plant is compiled from these same functions.
 
-Sign conventions (DESIGN.md): ``kappa`` is the slip ratio, positive when driving; ``alpha``
+Sign conventions (docs/design.md "Tire"): ``kappa`` is the slip ratio, positive when driving; ``alpha``
 is the slip angle with the paper's sign, positive alpha pushes the tire toward +y (left).
 The coefficient set is in the ISO convention, where a positive ISO slip angle gives a
 negative lateral force; the map ``alpha_iso = -alpha`` is made once, in :func:`_iso_alpha`.

@@ -81,7 +81,7 @@ def test_v_max_follows_algorithm_1_on_a_circle(radius, speed, mu):
 
 
 def test_fit_curvature_is_inflated_where_a_straight_meets_the_hairpin():
-    # DESIGN.md pitfall 3: the quintic's curvature exceeds the path's; "path" is the default.
+    # docs/design.md, pitfall 3: the quintic's curvature exceeds the path's; "path" is the default.
     s0 = 460.0  # 14 m before the R = 10 m half circle
     state = _state_on_path(PATH, s0, 15.0)
     from_path = prepare_request(state, PATH, ENVELOPE, 1.0, s_hint=s0)
