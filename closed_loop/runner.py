@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.paper_pid import PaperController
+from closed_loop.car import parabola_margins
+from controllers.by_name import DEFAULT_CONTROLLER, make_controller
 from controllers.speed_loop import ControlOutput
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.horizon import HorizonConfig, prepare_request
@@ -136,10 +137,13 @@ def run_closed_loop(
     vehicle = vehicle or VehicleParams()
     block = round(config.control_period / 1e-3)
     plant = plant or Plant(vehicle, mu=mu, block=block)
-    controller = controller or PaperController(vehicle, mu=mu, period=config.control_period)
+    controller = controller or make_controller(
+        DEFAULT_CONTROLLER, vehicle, mu, config.control_period
+    )
     controller.reset()
     planner.reset()
-    placed: tuple[PlacedObstacle, ...] = tuple(place_obstacle(o, path) for o in obstacles)
+    margins = parabola_margins(vehicle)
+    placed: tuple[PlacedObstacle, ...] = tuple(place_obstacle(o, path, margins) for o in obstacles)
     start_xy = path.position(0.0)
     state = plant.rolling_state(
         start_speed, x=float(start_xy[0]), y=float(start_xy[1]), psi=float(path.heading_at(0.0))

@@ -54,7 +54,7 @@ def obstacle_clearances(result: RunResult, vehicle: VehicleParams) -> np.ndarray
             psi,
             vehicle.length / 2,
             vehicle.width / 2,
-            np.column_stack([o.x + o.vx * t, o.y + o.vy * t]),
+            o.centre_at(t),
             o.radius,
         )
         for o in result.obstacles

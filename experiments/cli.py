@@ -201,14 +201,27 @@ def _write_trace(result, path: Path) -> None:
     )
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from experiments.plots import plot_comparison
-    from experiments.scenario import load_scenario
-    from experiments.tables import summary_table
-    from nearlimit.envelope import envelope_preset
-    from nearlimit.qss import qss_profile
+def _scenario(args: argparse.Namespace):
+    """The scenario the options name, with ``--mu`` in place of its own friction if given."""
+    from dataclasses import replace
+
+    from experiments.scenario import ScenarioError, load_scenario
 
     scenario = load_scenario(args.scenario)
+    if args.mu is None:
+        return scenario
+    if not (args.mu > 0 and args.mu == args.mu):
+        raise ScenarioError(f"--mu must be a road friction > 0, got {args.mu}")
+    return replace(scenario, mu=args.mu)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from experiments.comparison import resolve_envelope
+    from experiments.plots import plot_comparison
+    from experiments.tables import summary_table
+    from nearlimit.qss import qss_profile
+
+    scenario = _scenario(args)
     result, summary = _run_one(
         scenario, args.planner, args, _rerun_path(args, args.planner, several=False)
     )
@@ -216,7 +229,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
     _write_trace(result, out / "trace.csv")
-    envelope = envelope_preset(args.envelope).scaled(scenario.mu)
+    envelope = resolve_envelope(args.envelope).scaled(scenario.mu)
     figures = plot_comparison(
         {args.planner: result},
         qss_profile(scenario.path, envelope, scenario.start_speed),
@@ -229,13 +242,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    from experiments.comparison import resolve_envelope
     from experiments.plots import plot_comparison
-    from experiments.scenario import load_scenario
     from experiments.tables import summary_table
-    from nearlimit.envelope import envelope_preset
     from nearlimit.qss import qss_profile
 
-    scenario = load_scenario(args.scenario)
+    scenario = _scenario(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results, summaries = {}, []
@@ -247,7 +259,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         summaries.append(summary)
         (out / f"summary_{name}.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
         _write_trace(result, out / f"trace_{name}.csv")
-    envelope = envelope_preset(args.envelope).scaled(scenario.mu)
+    envelope = resolve_envelope(args.envelope).scaled(scenario.mu)
     qss = qss_profile(scenario.path, envelope, scenario.start_speed)
     figures = plot_comparison(results, qss, envelope.beta, out)
     (out / "comparison.json").write_text(
@@ -275,12 +287,25 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_run_options(parser: argparse.ArgumentParser, controllers: tuple[str, ...]) -> None:
+def _add_run_options(parser: argparse.ArgumentParser) -> None:
+    from controllers.by_name import CONTROLLERS, DEFAULT_CONTROLLER
+    from experiments.scenario import BUILTIN
+    from nearlimit.envelope import ENVELOPE_PRESETS
+
     parser.add_argument(
-        "scenario", help="built-in scenario (paper-lap, paper-obstacles) or a TOML file"
+        "scenario", help=f"built-in scenario ({', '.join(BUILTIN)}) or a scenario TOML file"
     )
     parser.add_argument(
-        "--envelope", default="identified", help="acceleration envelope preset: identified or paper"
+        "--envelope",
+        default=ENVELOPE_PRESETS[0],
+        help=f"acceleration envelope: a preset ({', '.join(ENVELOPE_PRESETS)}) or an envelope "
+        "JSON file (as `nearlimit envelope identify` writes)",
+    )
+    parser.add_argument(
+        "--mu",
+        type=float,
+        default=None,
+        help="road friction, in place of the scenario's own (the envelope is scaled to it)",
     )
     parser.add_argument(
         "--time-limit", type=float, default=None, help="s (default: the scenario's, else 120)"
@@ -302,9 +327,10 @@ def _add_run_options(parser: argparse.ArgumentParser, controllers: tuple[str, ..
     )
     parser.add_argument(
         "--controller",
-        choices=controllers,
-        default=controllers[0],
-        help="low-level controller: stanley (geometric tracking, default) or paper (look-ahead PID)",
+        choices=list(CONTROLLERS),
+        default=DEFAULT_CONTROLLER,
+        help=f"low-level controller (default {DEFAULT_CONTROLLER}): stanley (geometric tracking) "
+        "or paper (look-ahead PID)",
     )
     parser.add_argument(
         "--no-friction-cap",
@@ -324,18 +350,18 @@ def _add_run_options(parser: argparse.ArgumentParser, controllers: tuple[str, ..
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from experiments.planners import CONTROLLERS
+    from experiments.planners import AVAILABLE
 
     parser = argparse.ArgumentParser(prog="nearlimit", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run one planner in closed loop on a scenario")
-    _add_run_options(run, CONTROLLERS)
+    _add_run_options(run)
     run.add_argument(
         "--planner",
         default="nlp",
-        help="nlp, nlp-converged, kinematic, kinematic-converged, scp, qss-tracker",
+        help=f"planner: {', '.join(AVAILABLE)}",
     )
     run.add_argument(
         "--out", default="out/run", help="directory for summary.json, trace.csv and the figures"
@@ -345,7 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare = sub.add_parser(
         "compare", help="run several planners on one scenario and compare them"
     )
-    _add_run_options(compare, CONTROLLERS)
+    _add_run_options(compare)
     compare.add_argument(
         "--planners",
         nargs="+",
@@ -411,13 +437,14 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    from controllers.by_name import UnknownControllerError
     from experiments.planners import UnknownPlannerError
     from experiments.scenario import ScenarioError
     from nearlimit.envelope import EnvelopeError
 
     try:
         return int(args.func(args) or 0)
-    except (ScenarioError, UnknownPlannerError, EnvelopeError) as err:
+    except (ScenarioError, UnknownPlannerError, UnknownControllerError, EnvelopeError) as err:
         print(f"nearlimit: {err}", file=sys.stderr)
         return 2
 

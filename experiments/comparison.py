@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
+from closed_loop.car import car_geometry
 from closed_loop.runner import RunConfig, RunResult, run_closed_loop
 from closed_loop.summary import RunSummary, summarize
-from experiments.planners import make_controller, make_planner
+from controllers.by_name import make_controller
+from experiments.planners import make_planner
 from experiments.scenario import Scenario
 from experiments.setup import Setup
-from nearlimit.envelope import envelope_preset
+from nearlimit.envelope import AccelerationEnvelope, load_envelope
 from nearlimit.qss import SpeedProfile, qss_profile
 from sim.vehicle import VehicleParams
 
@@ -25,10 +28,18 @@ class Comparison:
     lateral_accel: float  # m/s^2, the envelope's beta at the scenario's mu
 
 
+EnvelopeChoice = str | Path | AccelerationEnvelope  # a preset name, an envelope file, or one
+
+
+def resolve_envelope(envelope: EnvelopeChoice) -> AccelerationEnvelope:
+    """The envelope a preset name or file stands for (:func:`nearlimit.envelope.load_envelope`)."""
+    return envelope if isinstance(envelope, AccelerationEnvelope) else load_envelope(envelope)
+
+
 def run_planner(
     scenario: Scenario,
     name: str,
-    envelope: str = "identified",
+    envelope: EnvelopeChoice = "identified",
     time_limit: float | None = None,
     setup: Setup | None = None,
     observers=(),
@@ -37,16 +48,22 @@ def run_planner(
     """One planner in closed loop on ``scenario`` under ``setup`` (default: ours): the run
     and its summary."""
     setup = setup or Setup()
-    env = envelope_preset(envelope)
+    env = resolve_envelope(envelope)
     config = RunConfig(
         time_limit=time_limit or scenario.duration or 120.0,
         stitching=setup.stitching,
         horizon=setup.horizon,
     )
-    planner = make_planner(
-        name, env, setup.horizon, scenario, setup.stage_speed_bounds, setup.stall_escape
-    )
     vehicle = VehicleParams()
+    planner = make_planner(
+        name,
+        env,
+        setup.horizon,
+        scenario,
+        setup.stage_speed_bounds,
+        setup.stall_escape,
+        car_geometry(vehicle),
+    )
     controller = make_controller(
         setup.controller, vehicle, scenario.mu, config.control_period, setup.friction_cap
     )
@@ -69,7 +86,7 @@ def run_planner(
 def compare_planners(
     scenario: Scenario,
     planners: list[str],
-    envelope: str = "identified",
+    envelope: EnvelopeChoice = "identified",
     time_limit: float | None = None,
     setup: Setup | None = None,
     observers_for=None,
@@ -80,7 +97,7 @@ def compare_planners(
         observers = observers_for(name) if observers_for else ()
         results[name], summary = run_planner(scenario, name, envelope, time_limit, setup, observers)
         summaries.append(summary)
-    scaled = envelope_preset(envelope).scaled(scenario.mu)
+    scaled = resolve_envelope(envelope).scaled(scenario.mu)
     return Comparison(
         scenario,
         results,

@@ -3,15 +3,12 @@ them (docs/design.md "Planner interface")."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
+from closed_loop.car import car_geometry
+from nearlimit.car import CarGeometry
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.horizon import HorizonConfig
 from nearlimit.planning import Planner
-
-if TYPE_CHECKING:
-    from controllers.speed_loop import LowLevelController
-    from sim.vehicle import VehicleParams
+from sim.vehicle import VehicleParams
 
 AVAILABLE = {
     "nlp": ("double-integrator", "realtime"),
@@ -23,29 +20,8 @@ AVAILABLE = {
 }
 
 
-CONTROLLERS = ("stanley", "paper")  # the first is the default
-
-
 class UnknownPlannerError(ValueError):
-    """A planner or controller name the command line does not know."""
-
-
-def make_controller(
-    name: str, vehicle: VehicleParams, mu: float, period: float, friction_cap: bool = True
-) -> LowLevelController:
-    """A low-level controller by name: ``stanley`` (:mod:`controllers.stanley`) or ``paper``
-    (the paper's look-ahead PID, :mod:`controllers.paper_pid`); ``friction_cap`` as
-    :class:`controllers.speed_loop.SpeedLoopGains`."""
-    from controllers.paper_pid import PaperController
-    from controllers.speed_loop import SpeedLoopGains
-    from controllers.stanley import StanleyController
-
-    speed = SpeedLoopGains(friction_cap=friction_cap)
-    if name == "stanley":
-        return StanleyController(vehicle, mu=mu, period=period, speed=speed)
-    if name == "paper":
-        return PaperController(vehicle, mu=mu, period=period, speed=speed)
-    raise UnknownPlannerError(f"unknown controller {name!r}; available: {', '.join(CONTROLLERS)}")
+    """A planner name the command line does not know."""
 
 
 def make_planner(
@@ -55,10 +31,12 @@ def make_planner(
     scenario=None,
     stage_speed_bounds: bool = True,
     stall_escape: bool = True,
+    car: CarGeometry | None = None,
 ) -> Planner:
     """A planner by its command-line name; ``qss-tracker`` needs the scenario (its path).
     ``stage_speed_bounds`` turns on the per-stage v_max of the MPC planners (pitfall 4);
-    ``stall_escape`` wraps them in :class:`nearlimit.escape.StallEscape`."""
+    ``stall_escape`` wraps them in :class:`nearlimit.escape.StallEscape`; ``car`` is the
+    kinematic bicycle's geometry (default: the simulated car's)."""
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
     if name == "qss-tracker":
@@ -78,7 +56,9 @@ def make_planner(
         from planner_nlp import NlpPlanner, NlpSettings
 
         model, mode = AVAILABLE[name]
-        settings = NlpSettings(stage_speed_bounds=stage_speed_bounds)
+        settings = NlpSettings(
+            stage_speed_bounds=stage_speed_bounds, car=car or car_geometry(VehicleParams())
+        )
         planner = NlpPlanner(
             model=model,
             mode=mode,

@@ -14,14 +14,23 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from closed_loop.car import car_geometry
 from nearlimit.obstacles import CircleObstacle, footprint_clearance
-from nearlimit.path import Arc, BezierTurn, PathError, ReferencePath, Segment, Straight
+from nearlimit.path import (
+    Arc,
+    BezierTurn,
+    PathError,
+    ReferencePath,
+    Segment,
+    Straight,
+    paper_path,
+)
+from sim.vehicle import VehicleParams
 
 BUILTIN = ("paper-lap", "paper-obstacles", "esses")
 MIN_PATH_LENGTH = 30.0  # m, a path shorter than this cannot hold one planning horizon
 PLANNING_HORIZON = 3.0  # s, T: a path must be at least start_speed * T long
-CAR_HALF_LENGTH = 2.254  # m, BMW 320i (sim.vehicle.VehicleParams.length / 2)
-CAR_HALF_WIDTH = 0.805  # m, BMW 320i (width / 2)
+_CAR = car_geometry(VehicleParams())  # the car a scenario's start must leave room for
 
 _TOP_KEYS = {
     "name",
@@ -30,6 +39,7 @@ _TOP_KEYS = {
     "duration",
     "segment",
     "points",
+    "path",
     "obstacle",
     "description",
 }
@@ -103,12 +113,24 @@ def _segment(table: Any, index: int, source: str) -> Segment:
     return BezierTurn(math.radians(angle), _number(table, "length", where, positive=True))
 
 
+NAMED_PATHS = {"paper": paper_path}  # path = "NAME": a path defined once in nearlimit.path
+
+
 def _path(data: dict, source: str) -> ReferencePath:
-    has_segments, has_points = "segment" in data, "points" in data
-    if has_segments == has_points:
+    given = [key for key in ("segment", "points", "path") if key in data]
+    if len(given) != 1:
         raise ScenarioError(
-            f"{source}: give either [[segment]] tables or points = [[x, y], ...], not {'both' if has_segments else 'neither'}"
+            f"{source}: give exactly one of [[segment]] tables, points = [[x, y], ...] or "
+            f'path = "NAME" ({", ".join(NAMED_PATHS)}); got {", ".join(given) or "none"}'
         )
+    if "path" in data:
+        name = data["path"]
+        if name not in NAMED_PATHS:
+            raise ScenarioError(
+                f"{source}: path = {name!r} is not a named path; use one of {', '.join(NAMED_PATHS)}"
+            )
+        return NAMED_PATHS[name]()
+    has_segments = "segment" in data
     try:
         if has_segments:
             segments = data["segment"]
@@ -185,7 +207,7 @@ def parse_scenario(
     start_xy, start_heading = path.position(0.0), float(path.heading_at(0.0))
     for i, o in enumerate(obstacles, start=1):
         gap = footprint_clearance(
-            start_xy, start_heading, CAR_HALF_LENGTH, CAR_HALF_WIDTH, (o.x, o.y), o.radius
+            start_xy, start_heading, _CAR.half_length, _CAR.half_width, (o.x, o.y), o.radius
         )
         if gap <= 0:
             raise ScenarioError(

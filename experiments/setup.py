@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from experiments.planners import CONTROLLERS
+from controllers.by_name import DEFAULT_CONTROLLER
 from nearlimit.horizon import HorizonConfig
 
 
@@ -13,7 +13,7 @@ class Setup:
     """How the closed loop around a planner is set up. Each field is one departure from the
     paper (README "Ablation"); the defaults are ours, :func:`paper_setup` is the paper's."""
 
-    controller: str = CONTROLLERS[0]  # low-level controller: stanley or paper
+    controller: str = DEFAULT_CONTROLLER  # low-level controller (controllers.by_name)
     stitching: bool = True  # docs/design.md, pitfall 1
     friction_cap: bool = True  # docs/design.md, pitfall 2, in the speed loop
     stage_speed_bounds: bool = True  # docs/design.md, pitfall 4, in planner_nlp and planner_convex

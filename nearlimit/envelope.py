@@ -183,9 +183,27 @@ def identified_envelope() -> AccelerationEnvelope:
     return AccelerationEnvelope.from_dict(json.loads(resource.read_text()), source=str(resource))
 
 
+ENVELOPE_PRESETS = ("identified", "paper")  # the first is the planners' default
+
+
 def envelope_preset(name: str) -> AccelerationEnvelope:
     """An envelope by name: ``paper`` or ``identified``."""
     presets = {"paper": paper_envelope, "identified": identified_envelope}
     if name not in presets:
         raise EnvelopeError(f"unknown envelope preset {name!r}; choose one of {sorted(presets)}")
     return presets[name]()
+
+
+def load_envelope(name_or_file: str | Path) -> AccelerationEnvelope:
+    """A preset by name (:data:`ENVELOPE_PRESETS`) or an envelope JSON file (the one
+    ``nearlimit envelope identify`` writes). Anything else is an :class:`EnvelopeError`
+    naming what was given."""
+    if str(name_or_file) in ENVELOPE_PRESETS:
+        return envelope_preset(str(name_or_file))
+    path = Path(name_or_file)
+    if not path.is_file():
+        raise EnvelopeError(
+            f"envelope {str(name_or_file)!r} is neither a preset ({', '.join(ENVELOPE_PRESETS)}) "
+            "nor an existing envelope file"
+        )
+    return AccelerationEnvelope.load(path)

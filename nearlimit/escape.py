@@ -18,7 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from nearlimit.planning import Plan, Planner, PlanRequest
+from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
 
 logger = logging.getLogger(__name__)
 
@@ -26,7 +26,7 @@ logger = logging.getLogger(__name__)
 class StallEscape:
     """``planner`` with the escape of the module docstring; a :class:`Planner` itself."""
 
-    def __init__(self, planner: Planner, shortfall: float = 0.3):
+    def __init__(self, planner: WarmStartedPlanner, shortfall: float = 0.3):
         self.planner = planner
         self.shortfall = shortfall
         self.name = planner.name
@@ -47,6 +47,7 @@ class StallEscape:
         first = self.planner.plan(request)
         if not self.holds_back(first, request):
             return first
+        after_first = self.planner.snapshot()
         self.planner.plan(replace(request, obstacles=(), obstacle_sigma=()))
         second = self.planner.plan(request)
         if second.success and second.cost < first.cost:
@@ -59,4 +60,5 @@ class StallEscape:
                 first.cost,
             )
             return second
+        self.planner.restore(after_first)  # the next request starts from the plan driven
         return first

@@ -38,9 +38,9 @@ from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
 from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline
+from numerics.constants import GRAVITY
 
-GRAVITY = 9.81  # m/s^2
-_KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(mu g / 1e-6))
+_KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(beta / 1e-6))
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,9 @@ class HorizonConfig:
     fit_spacing: float = 0.25  # m, spacing of the path samples the fit uses
     obstacle_behind: float = 10.0  # m, obstacles this far behind s0 are still relevant
     obstacle_ahead_extra: float = 10.0  # m, and this far past the window's end
-    speed_limit_samples: int = 61  # samples of sqrt(mu g / |kappa|) over the window
+    speed_limit_samples: int = (
+        61  # samples of the lateral limit sqrt(a_lat / |kappa|) over the window
+    )
 
     def __post_init__(self):
         if not (self.horizon > 0 and self.step > 0):

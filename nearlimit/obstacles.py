@@ -23,30 +23,75 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nearlimit.car import CarGeometry
 from nearlimit.path import ReferencePath
 
 
 @dataclass(frozen=True)
+class PathMotion:
+    """Constant speed along a reference path at a fixed lateral offset (a car in its lane)."""
+
+    path: ReferencePath
+    s: float  # m, arc length at t = 0
+    offset: float  # m, lateral offset from the path, positive left
+    speed: float  # m/s, along the path (>= 0); past the path's end it goes on straight
+
+    def centre_at(self, t) -> np.ndarray:
+        """Centres at times t (s), shape t.shape + (2,), m."""
+        s = self.s + self.speed * np.asarray(t, dtype=float)
+        return _extended_offset_point(self.path, s, self.offset)
+
+
+def _extended_offset_point(path: ReferencePath, s, offset: float) -> np.ndarray:
+    """``path.offset_point`` continued straight past the path's ends."""
+    inside = np.clip(s, 0.0, path.length)
+    heading = path.heading_at(inside)
+    beyond = (np.asarray(s) - inside)[..., None]
+    tangent = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+    return path.offset_point(inside, np.full(np.shape(inside), offset)) + beyond * tangent
+
+
+@dataclass(frozen=True)
 class CircleObstacle:
-    """A circular obstacle, optionally moving at constant velocity."""
+    """A circular obstacle: static, moving at a constant ground-frame velocity (vx, vy), or
+    moving along a path (``along``, which then gives the centre at every time)."""
 
     x: float  # m, centre at t = 0, ground frame
     y: float  # m
     radius: float  # m
     vx: float = 0.0  # m/s, ground-frame velocity
     vy: float = 0.0  # m/s
+    along: PathMotion | None = None  # motion along a path (x, y are its centre at t = 0)
 
-    def centre_at(self, t: float) -> np.ndarray:
-        """Centre at time t (s), (2,) m."""
-        return np.array([self.x + self.vx * t, self.y + self.vy * t])
+    @property
+    def moving(self) -> bool:
+        return self.along is not None or self.vx != 0.0 or self.vy != 0.0
+
+    def centre_at(self, t) -> np.ndarray:
+        """Centres at times t (s, a float or an array), shape t.shape + (2,), m."""
+        if self.along is not None:
+            return self.along.centre_at(t)
+        t = np.asarray(t, dtype=float)
+        return np.stack([self.x + self.vx * t, self.y + self.vy * t], axis=-1)
+
+    def at(self, t: float) -> CircleObstacle:
+        """The obstacle as it stands at time t: its centre then, the same motion after."""
+        x, y = (float(c) for c in self.centre_at(t))
+        along = self.along
+        if along is not None:
+            along = PathMotion(along.path, along.s + along.speed * t, along.offset, along.speed)
+        return CircleObstacle(x, y, self.radius, self.vx, self.vy, along)
+
+
+_CAR = CarGeometry()  # the default car (nearlimit.car)
 
 
 @dataclass(frozen=True)
 class ParabolaMargins:
     """How much room a parabola leaves around its obstacle."""
 
-    half_length: float = 2.254  # m, CoM to the farther bumper (BMW 320i: 4.508 / 2)
-    half_width: float = 0.805  # m, half the car's width (BMW 320i: 1.61 / 2)
+    half_length: float = _CAR.half_length  # m, centre of gravity to the farther bumper
+    half_width: float = _CAR.half_width  # m, half the car's width
     safety: float = 0.3  # m, extra distance kept from the circle
     heading_tolerance: float = 0.15  # rad, car heading error to the path the guarantee covers
     vertex_clearance: float = 0.5  # m, parabola vertex above the grown shape's top edge

@@ -163,3 +163,16 @@ class Planner(Protocol):
     def plan(self, request: PlanRequest) -> Plan: ...
 
     def reset(self) -> None: ...
+
+
+@runtime_checkable
+class WarmStartedPlanner(Planner, Protocol):
+    """A planner whose next solve starts from what its last one left (warm start, the
+    previous plan its fallback shifts). A wrapper that plans several times per request and
+    returns one of the plans (:mod:`nearlimit.escape`) takes a :meth:`snapshot` after each
+    and :meth:`restore` s the one of the plan it returns, so the next request starts from
+    the plan that was driven."""
+
+    def snapshot(self) -> object: ...
+
+    def restore(self, snapshot: object) -> None: ...

@@ -22,11 +22,12 @@ from __future__ import annotations
 import logging
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cvxpy as cp
 import numpy as np
 
+from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds, stage_speed_profile
 from nearlimit.planning import DI, Plan, PlanRequest
@@ -52,13 +53,7 @@ class ScpSettings:
     obstacle_window: float = 15.0  # m, as planner_nlp
     stage_speed_bounds: bool = True  # per-stage v_max from the path's curvature, as planner_nlp
     stage_speed_factor: float = 0.95  # share of sqrt(a_lat / kappa) they allow, as planner_nlp
-    weights: tuple[float, float, float, float, float] = (
-        1.0,
-        10.0,
-        10.0,
-        1e4,
-        1e-4,
-    )  # w_v, w_X, w_Y, w_o, w_u as planner_nlp
+    weights: MpcWeights = field(default_factory=MpcWeights)  # eq. (13), as planner_nlp
     fallback_deceleration: float = 6.0  # m/s^2
 
 
@@ -69,7 +64,7 @@ class ScpPlanner:
 
     def __init__(
         self,
-        gamma: float = 0.155,
+        gamma: float,
         horizon: HorizonConfig | None = None,
         settings: ScpSettings | None = None,
         name: str = "scp",
@@ -84,7 +79,8 @@ class ScpPlanner:
 
     def _build(self) -> None:
         K, slots, s = self.steps, self.settings.obstacle_slots, self.settings
-        w_v, w_x, w_y, w_o, w_u = s.weights
+        w = s.weights
+        w_v, w_x, w_y, w_o, w_u = w.speed, w.x, w.y, w.obstacle, w.control
         x = cp.Variable((K + 1, 7), name="x")
         u = cp.Variable((K, 2), name="u")
         o = cp.Variable(K, nonneg=True, name="o_tol")
@@ -139,6 +135,14 @@ class ScpPlanner:
     def reset(self) -> None:
         self._previous = None
 
+    def snapshot(self) -> Plan | None:
+        """What the next solve starts from (:class:`nearlimit.planning.WarmStartedPlanner`)."""
+        return self._previous
+
+    def restore(self, snapshot: Plan | None) -> None:
+        """Start the next solve from a :meth:`snapshot`."""
+        self._previous = snapshot
+
     def _initial_controls(self, request: PlanRequest) -> np.ndarray:
         previous = self._previous
         if previous is not None and previous.success and previous.controls.shape == (self.steps, 2):
@@ -180,7 +184,8 @@ class ScpPlanner:
     ) -> dict[str, float]:
         """Cost terms of the nonlinear problem (the one planner_nlp solves) for a rollout;
         ``speed_target`` (K,) m/s is v_max per stage."""
-        w_v, w_x, w_y, w_o, w_u = self.settings.weights
+        w = self.settings.weights
+        w_v, w_x, w_y, w_o, w_u = w.speed, w.x, w.y, w.obstacle, w.control
         nxt = states[1:]
         px, py = request.reference(nxt[:, DI.S])
         c0, c1, c2, c3, c4, c5 = np.moveaxis(coefficients, -1, 0)

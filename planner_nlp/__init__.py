@@ -7,6 +7,5 @@ May import: nearlimit, numerics.
 """
 
 from planner_nlp.planner import NlpPlanner, NlpSettings
-from planner_nlp.problem import MpcWeights
 
-__all__ = ["MpcWeights", "NlpPlanner", "NlpSettings"]
+__all__ = ["NlpPlanner", "NlpSettings"]

@@ -18,6 +18,8 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from nearlimit.car import CarGeometry
+from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds
 from nearlimit.models import DIU, KB, KBU
@@ -25,7 +27,6 @@ from nearlimit.planning import DI, Plan, PlanRequest
 from planner_nlp.problem import (
     SLACKS,
     Model,
-    MpcWeights,
     build_problem,
     pack_parameters,
 )
@@ -74,9 +75,7 @@ class NlpSettings:
     lateral_steer_bound: bool = True  # bicycle: v_k^2 tan(delta_k) / L <= beta at the first
     # guess's speeds or the stage targets, the lower (beyond the paper: without it the bicycle
     # plans swerves the car cannot drive)
-    max_steer: float = 0.6  # rad, bicycle steering bound (sim.vehicle.VehicleParams.max_steer)
-    cg_to_front: float = 1.156  # m, l_f (bicycle)
-    cg_to_rear: float = 1.423  # m, l_r (bicycle)
+    car: CarGeometry = field(default_factory=CarGeometry)  # the bicycle's l_f, l_r, steering limit
     fallback_deceleration: float = 6.0  # m/s^2, braking plan when nothing else is left
     weights: MpcWeights = field(default_factory=MpcWeights)
 
@@ -94,7 +93,7 @@ class NlpPlanner:
     """The exact nonlinear MPC (paper section IV), or its kinematic-bicycle baseline (section V).
 
     ``model``: "double-integrator" or "kinematic-bicycle"; ``mode``: "realtime" (SQP with
-    qrqp, capped iterations) or "converged" (IPOPT to tolerance). ``horizon`` must match the
+    qpOASES by default, capped iterations) or "converged" (IPOPT to tolerance). ``horizon`` must match the
     HorizonConfig that prepares the requests (steps, reference pieces and order).
     """
 
@@ -102,7 +101,8 @@ class NlpPlanner:
         self,
         model: Model = "double-integrator",
         mode: Mode = "realtime",
-        gamma: float = 0.155,
+        *,
+        gamma: float,
         horizon: HorizonConfig | None = None,
         settings: NlpSettings | None = None,
         name: str | None = None,
@@ -132,8 +132,7 @@ class NlpPlanner:
             pieces,
             order,
             self.settings.obstacle_slots,
-            self.settings.cg_to_front,
-            self.settings.cg_to_rear,
+            self.settings.car,
         )
         self._g = ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])
         self.iterations_cap = self.settings.max_iterations or REALTIME_ITERATIONS[model]
@@ -184,9 +183,9 @@ class NlpPlanner:
             u_lo[:, DIU.UX], u_hi[:, DIU.UX] = a_min, a_max
         else:
             u_lo[:, KBU.A], u_hi[:, KBU.A] = a_min, a_max
-            steer = np.full(layout.steps, self.settings.max_steer)
+            steer = np.full(layout.steps, self.settings.car.max_steer)
             if self.settings.lateral_steer_bound and speeds is not None:
-                wheelbase = self.settings.cg_to_front + self.settings.cg_to_rear
+                wheelbase = self.settings.car.wheelbase
                 lateral = wheelbase * request.envelope.beta / np.maximum(speeds, 1.0) ** 2
                 steer = np.minimum(steer, np.arctan(lateral))
             u_lo[:, KBU.DELTA], u_hi[:, KBU.DELTA] = -steer, steer
@@ -198,6 +197,14 @@ class NlpPlanner:
         """Forget the previous plan and the warm start."""
         self._previous = None
         self._warm = None
+
+    def snapshot(self) -> tuple:
+        """What the next solve starts from (:class:`nearlimit.planning.WarmStartedPlanner`)."""
+        return self._previous, self._warm
+
+    def restore(self, snapshot: tuple) -> None:
+        """Start the next solve from a :meth:`snapshot`."""
+        self._previous, self._warm = snapshot
 
     # ------------------------------------------------------------------ initial guesses
     def _rollout_guess(self, request: PlanRequest, params: np.ndarray) -> np.ndarray:
@@ -396,7 +403,7 @@ class NlpPlanner:
         else:
             controls[:, KBU.A] = np.clip(controls[:, KBU.A], request.a_min, request.a_max)
             controls[:, KBU.DELTA] = np.clip(
-                controls[:, KBU.DELTA], -self.settings.max_steer, self.settings.max_steer
+                controls[:, KBU.DELTA], -self.settings.car.max_steer, self.settings.car.max_steer
             )
         return self.layout.join_w(controls, self._slacks_for(controls, params))
 

@@ -33,6 +33,8 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from nearlimit.car import CarGeometry
+from nearlimit.cost import MpcWeights
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.models import DIU, KB, double_integrator, kinematic_bicycle
 from nearlimit.planning import DI, PlanRequest
@@ -41,25 +43,6 @@ from numerics.symbolic import casadi_numpy
 
 Model = Literal["double-integrator", "kinematic-bicycle"]
 SLACKS = ("O_tol",)
-
-
-@dataclass(frozen=True)
-class MpcWeights:
-    """Cost weights of eq. (13). The paper's are w_v = 1, w_X = w_Y = 10, w_o = 100
-    (:meth:`paper`); our default raises w_o to 1e4. Measured on paper-obstacles with the
-    real-time double integrator: w_o = 100 hit one obstacle (footprint 0.3 m into it),
-    300 cleared by 0.06 m, 1000 by 0.71 m, 1e4 by 1.06 m at the same mean speed (12.8 m/s)."""
-
-    speed: float = 1.0  # w_v
-    x: float = 10.0  # w_X
-    y: float = 10.0  # w_Y
-    obstacle: float = 1e4  # w_o (the paper: 100)
-    control: float = 1e-4  # ours: sum |u|^2 regularization (0 for the paper's exact cost)
-
-    @classmethod
-    def paper(cls) -> MpcWeights:
-        """The paper's weights exactly (section V), without our control regularization."""
-        return cls(obstacle=100.0, control=0.0)
 
 
 @dataclass(frozen=True)
@@ -124,8 +107,7 @@ def build_problem(
     pieces: int,
     order: int,
     slots: int,
-    cg_to_front: float = 1.156,
-    cg_to_rear: float = 1.423,
+    car: CarGeometry,
 ):
     """The NLP {x, p, f, g}, the cost's residual vector (f = |residual|^2), the layout, the
     named cost terms and the state trajectory (K+1, nx) (CasADi Functions of w and p)."""
@@ -157,7 +139,7 @@ def build_problem(
         if model == "double-integrator":
             f = double_integrator(xk, uk, gamma)
         else:
-            f = kinematic_bicycle(xk, uk, cg_to_front, cg_to_rear)
+            f = kinematic_bicycle(xk, uk, car.cg_to_front, car.cg_to_rear)
         states.append(xk + step * f)
         if model == "double-integrator":
             alpha, beta = p_env[0], p_env[1]

@@ -3,8 +3,8 @@
 The MPC cost is a sum of squares |r(w)|^2 (:func:`planner_nlp.problem.build_problem`), so
 its Gauss-Newton Hessian 2 J_r^T J_r is positive semidefinite and needs no constraint
 curvature: every QP is convex, whatever the iterate. Each iteration linearizes the
-constraints, solves the QP with a CasADi conic solver (qrqp by default, warm-started with
-the previous active set) and takes the full step, as ACADO's real-time iterations do; a
+constraints, solves the QP with a CasADi conic solver (the planner's default is qpOASES,
+warm-started with the previous active set) and takes the full step, as ACADO's real-time iterations do; a
 small diagonal term (``regularization``) keeps the QP strictly convex in the directions the
 cost does not see. CasADi's own ``sqpmethod`` uses the exact Hessian with a line search:
 measured on the paper's path it needed 20 iterations where this needs 5 (README

@@ -11,9 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from numerics.constants import GRAVITY
 from sim.tire_params import TireParams, default_tire
-
-GRAVITY = 9.81  # m/s^2
 
 
 @dataclass(frozen=True)

@@ -46,3 +46,46 @@ def test_a_clear_road_never_triggers_the_escape(stalled_request):
     escape = StallEscape(NlpPlanner(gamma=ENV.gamma))
     plan = escape.plan(clear)
     assert not escape.holds_back(plan, clear) and escape.escapes == 0
+
+
+class _CountingPlanner:
+    """Returns ``plans`` in turn; its warm state is the number of the last plan it made."""
+
+    name = "counting"
+
+    def __init__(self, plans):
+        self.plans, self.made = list(plans), 0
+
+    def reset(self):
+        self.made = 0
+
+    def plan(self, request):
+        self.made += 1
+        return self.plans[self.made - 1]
+
+    def snapshot(self):
+        return self.made
+
+    def restore(self, snapshot):
+        self.made = snapshot
+
+
+def test_a_losing_second_guess_leaves_the_planner_warm_from_the_plan_driven(stalled_request):
+    held_back = NlpPlanner(mode="converged", gamma=ENV.gamma).plan(stalled_request)
+    first, obstacle_free, worse = (replace(held_back, cost=c) for c in (10.0, 5.0, 20.0))
+    inner = _CountingPlanner([first, obstacle_free, worse, first])
+    escape = StallEscape(inner)
+    assert escape.plan(stalled_request) is first
+    assert escape.escapes == 0
+    # The next solve starts from the first plan (the one returned), not the discarded third.
+    assert inner.snapshot() == 1
+    assert escape.plan(stalled_request) is obstacle_free  # the next plan in turn after #1
+
+
+def test_a_winning_second_guess_keeps_its_own_warm_start(stalled_request):
+    held_back = NlpPlanner(mode="converged", gamma=ENV.gamma).plan(stalled_request)
+    first, obstacle_free, better = (replace(held_back, cost=c) for c in (10.0, 5.0, 2.0))
+    inner = _CountingPlanner([first, obstacle_free, better])
+    escape = StallEscape(inner)
+    assert escape.plan(stalled_request) is better
+    assert escape.escapes == 1 and inner.snapshot() == 3

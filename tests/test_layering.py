@@ -85,3 +85,15 @@ def test_the_rule_checker_sees_a_breach(tmp_path):
     module = tmp_path / "m.py"
     module.write_text("def f():\n    from closed_loop.runner import run_closed_loop\n")
     assert imported_packages(module) == {"closed_loop"}
+
+
+def test_the_planners_default_car_is_the_simulated_car():
+    """nearlimit.car's defaults (for planners used alone) are the plant's default car."""
+    from closed_loop.car import car_geometry
+    from nearlimit.car import CarGeometry
+    from sim.vehicle import VehicleParams
+
+    vehicle = VehicleParams()
+    assert car_geometry(vehicle) == CarGeometry()
+    assert CarGeometry().half_length == vehicle.length / 2
+    assert CarGeometry().wheelbase == vehicle.cg_to_front + vehicle.cg_to_rear

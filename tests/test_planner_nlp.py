@@ -7,13 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from nearlimit.cost import MpcWeights
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
 from nearlimit.models import double_integrator, kinematic_bicycle
 from nearlimit.obstacles import CircleObstacle, footprint_clearance, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from nearlimit.planning import DI
-from planner_nlp import MpcWeights, NlpPlanner, NlpSettings
+from planner_nlp import NlpPlanner, NlpSettings
 
 ENV = identified_envelope()
 PAPER = paper_path()

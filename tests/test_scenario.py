@@ -96,7 +96,7 @@ def test_obstacle_along_the_path(tmp_path):
             'speed = 3\n[[segment]]\nkind = "straight"\nlength = 50.0\n',
             "unknown field(s) ['speed']",
         ),
-        ("name = 'x'\n", "give either [[segment]] tables or points"),
+        ("name = 'x'\n", "give exactly one of [[segment]] tables, points"),
         ("points = [[0, 0], [1, 0], [2, 0]]\n", "at least 4 points"),
         (
             '[[segment]]\nkind = "straight"\nlength = 50.0\n[[obstacle]]\ns = 1.0\nradius = 1.0\n',
@@ -129,3 +129,16 @@ def test_bad_file_gets_a_message_naming_file_and_field(tmp_path, text, fragment)
 def test_missing_file_lists_the_builtins(tmp_path):
     with pytest.raises(ScenarioError, match="paper-lap, paper-obstacles, esses"):
         load_scenario(tmp_path / "nope.toml")
+
+
+def test_a_named_path_is_the_paper_path_and_errors_name_the_key():
+    from experiments.scenario import parse_scenario
+    from nearlimit.path import paper_path
+
+    scenario = parse_scenario({"path": "paper"}, "named.toml")
+    assert scenario.path.length == pytest.approx(paper_path().length, abs=1e-9)
+    with pytest.raises(ScenarioError, match=r"named.toml: path = 'ring' is not a named path"):
+        parse_scenario({"path": "ring"}, "named.toml")
+    both = {"path": "paper", "segment": [{"kind": "straight", "length": 50.0}]}
+    with pytest.raises(ScenarioError, match=r"exactly one of .* got segment, path"):
+        parse_scenario(both, "named.toml")

@@ -1,0 +1,102 @@
+"""The command line's options: envelope files, --mu, the help, errors for people."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from experiments.cli import build_parser, main
+from experiments.planners import AVAILABLE
+from experiments.scenario import BUILTIN, load_scenario
+from nearlimit.envelope import AccelerationEnvelope
+from nearlimit.qss import qss_profile
+
+
+@pytest.fixture(scope="module")
+def identified_file(tmp_path_factory):
+    """An envelope written by `nearlimit envelope identify` (few samples: seconds)."""
+    out = tmp_path_factory.mktemp("envelope") / "envelope.json"
+    args = ["envelope", "identify", "--samples", "400", "--seed", "3", "--workers", "1"]
+    assert main([*args, "--mu", "0.8", "--out", str(out), "--figures", ""]) == 0
+    return out
+
+
+def test_run_takes_the_envelope_file_identify_writes_and_the_mu_flag(identified_file, tmp_path):
+    out = tmp_path / "run"
+    args = ["run", "paper-lap", "--envelope", str(identified_file), "--mu", "0.8"]
+    assert main([*args, "--planner", "qss-tracker", "--time-limit", "2", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    # The QSS lap in the summary is the one of that file's envelope at mu = 0.8, computed here
+    # independently; the packaged envelope or the scenario's mu = 1 would give another.
+    envelope = AccelerationEnvelope.load(identified_file)
+    assert envelope.mu_ref == 0.8
+    path = load_scenario("paper-lap").path
+    expected = qss_profile(path, envelope.scaled(0.8), summary_start_speed(path)).lap_time
+    assert summary["qss_lap_time_s"] == pytest.approx(expected, rel=1e-9)
+    at_mu_1 = qss_profile(path, envelope.scaled(1.0), summary_start_speed(path)).lap_time
+    assert abs(at_mu_1 - expected) > 0.5
+
+
+def summary_start_speed(_path) -> float:
+    return load_scenario("paper-lap").start_speed
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--envelope", "no-such-envelope"], "neither a preset"),
+        (["--mu", "-0.5"], "--mu must be"),
+        (["--controller", "paper", "--planner", "no-such-planner"], "unknown planner"),
+    ],
+)
+def test_bad_options_get_a_message_naming_them(args, message, capsys, tmp_path):
+    code = main(["run", "paper-lap", *args, "--time-limit", "1", "--out", str(tmp_path)])
+    assert code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_help_lists_every_builtin_scenario_and_planner(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "400")  # no line wrapping inside a name
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["run", "-h"])
+    text = capsys.readouterr().out
+    for name in (*BUILTIN, *AVAILABLE):
+        assert name in text
+
+
+def test_one_default_controller_everywhere():
+    """The runner's default controller is the command line's and the Setup's default."""
+    import numpy as np
+
+    from closed_loop.runner import RunConfig, run_closed_loop
+    from controllers.by_name import DEFAULT_CONTROLLER, make_controller
+    from experiments.setup import Setup
+    from nearlimit.envelope import identified_envelope
+    from planner_qss import QssTracker
+    from sim.vehicle import VehicleParams
+
+    assert build_parser().parse_args(["run", "paper-lap"]).controller == DEFAULT_CONTROLLER
+    assert Setup().controller == DEFAULT_CONTROLLER
+    scenario = load_scenario("esses")
+    envelope = identified_envelope()
+    config = RunConfig(time_limit=1.0)
+
+    def steering(controller):
+        result = run_closed_loop(
+            QssTracker(scenario.path, envelope),
+            scenario.path,
+            envelope,
+            start_speed=scenario.start_speed,
+            controller=controller,
+            config=config,
+        )
+        return result.trace.column("steer")
+
+    def named(name):
+        return make_controller(name, VehicleParams(), 1.0, config.control_period)
+
+    by_default = steering(None)
+    np.testing.assert_array_equal(by_default, steering(named(DEFAULT_CONTROLLER)))
+    other = "paper" if DEFAULT_CONTROLLER != "paper" else "stanley"
+    assert not np.array_equal(by_default, steering(named(other)))
