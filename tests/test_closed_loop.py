@@ -147,12 +147,27 @@ def test_qss_reaches_sqrt_beta_r_in_a_circle_and_accelerates_as_the_closed_form(
     assert profile.speed_at(99.9) == pytest.approx(v_circle, rel=1e-2)
 
 
+# Tracking tolerances. Lateral RMS and max within 25 % of the expected figure: a run whose
+# tracking degrades by half (1.5x) fails, and so does a README figure a quarter out of date.
+# Lap / QSS within 0.005 of the expected ratio: the laps below are 3-6 % over QSS, so a lap
+# whose excess over QSS grows by half fails too.
+TRACKING_REL = 0.25
+LAP_RATIO_ABS = 0.005
+
+
 @pytest.mark.parametrize(
-    ("planner", "controller"),
-    [("nlp", "stanley"), ("kinematic", "stanley"), ("nlp-converged", "stanley"), ("scp", "stanley"),
-     ("nlp", "paper")],
+    ("planner", "controller", "rms", "max_error", "lap_ratio"),
+    [("nlp", "stanley", 0.041, 0.080, 1.034), ("kinematic", "stanley", 0.048, 0.091, 1.032),
+     ("nlp-converged", "stanley", 0.041, 0.080, 1.034), ("scp", "stanley", 0.038, 0.078, 1.034),
+     ("nlp", "paper", 0.119, 0.276, 1.036)],
 )  # fmt: skip
-def test_short_closed_loop_finishes_with_every_summary_field(tmp_path, planner, controller):
+def test_short_closed_loop_finishes_with_every_summary_field(
+    tmp_path, planner, controller, rms, max_error, lap_ratio
+):
+    """Every planner and steering law through the command line on a short curve. The README
+    has no figures for this scenario: the expected tracking figures are this run's, measured
+    when the test was written; the lap is measured against the QSS lap computed here from
+    nearlimit.qss (6.42 s), not against the summary's own."""
     scenario = tmp_path / "curve.toml"
     scenario.write_text(CURVE)
     out = tmp_path / planner
@@ -161,20 +176,84 @@ def test_short_closed_loop_finishes_with_every_summary_field(tmp_path, planner, 
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) >= SUMMARY_FIELDS
     assert summary["finished"] and summary["end_reason"] == "finished"
-    assert summary["lateral_error_rms_m"] < 0.4 and summary["lateral_error_max_m"] < 1.0
-    assert 1.0 <= summary["lap_time_ratio_to_qss"] < 1.3
+    sc = load_scenario(scenario)
+    qss_lap = qss_profile(sc.path, ENV.scaled(sc.mu), sc.start_speed).lap_time
+    assert summary["qss_lap_time_s"] == pytest.approx(qss_lap, rel=1e-12)
+    assert summary["sim_time_s"] / qss_lap == pytest.approx(lap_ratio, abs=LAP_RATIO_ABS)
+    assert summary["lateral_error_rms_m"] == pytest.approx(rms, rel=TRACKING_REL)
+    assert summary["lateral_error_max_m"] == pytest.approx(max_error, rel=TRACKING_REL)
+    assert summary["plan_failures"] == 0
     assert summary["min_obstacle_clearance_m"] is None
     assert (out / "trace.csv").exists() and (out / "trajectories.png").exists()
 
 
-def test_obstacle_on_the_path_is_passed_with_clearance(tmp_path):
-    scenario = tmp_path / "obstacle.toml"
-    scenario.write_text(OBSTACLE)
-    out = tmp_path / "run"
-    assert main(["run", str(scenario), "--planner", "nlp", "--out", str(out)]) == 0
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["finished"]
-    assert summary["min_obstacle_clearance_m"] > 0 and summary["collisions"] == 0
+# README "Closed loop", `nearlimit compare paper-lap` and `compare paper-obstacles` (the
+# ablation table's last rows give the lap ratios to three digits).
+README_PAPER_LAP = {
+    "nlp": {"lap_s": 35.9, "lap_ratio": 1.056, "rms": 0.069, "max_error": 0.263},
+    "qss-tracker": {"lap_s": 35.7, "lap_ratio": 1.050, "rms": 0.035, "max_error": 0.091},
+}
+README_QSS_LAP_S = 34.0
+README_NLP_OVER_QSS_TRACKER = 1.006
+README_PAPER_OBSTACLES_NLP = {
+    "lap_s": 43.0,
+    "lap_ratio": 1.27,
+    "mean_speed": 13.15,
+    "rms": 1.279,
+    "max_error": 3.405,
+    "clearance": 0.32,
+}
+LAP_S_ABS = 0.1  # s: the README's lap times are printed to 0.1 s
+
+
+@pytest.fixture(scope="module")
+def paper_lap_runs():
+    from experiments.comparison import run_planner
+
+    scenario = load_scenario("paper-lap")
+    qss = qss_profile(scenario.path, ENV.scaled(scenario.mu), scenario.start_speed)
+    return qss, {name: run_planner(scenario, name)[1] for name in README_PAPER_LAP}
+
+
+@pytest.mark.parametrize("planner", sorted(README_PAPER_LAP))
+def test_paper_lap_reproduces_the_readme_table(paper_lap_runs, planner):
+    """The README's paper-lap rows, with the QSS lap computed here from nearlimit.qss."""
+    qss, runs = paper_lap_runs
+    summary, expected = runs[planner], README_PAPER_LAP[planner]
+    assert qss.lap_time == pytest.approx(README_QSS_LAP_S, abs=0.05)
+    assert summary.qss_lap_time_s == pytest.approx(qss.lap_time, rel=1e-12)
+    assert summary.end_reason == "finished"
+    assert summary.sim_time_s == pytest.approx(expected["lap_s"], abs=LAP_S_ABS)
+    assert summary.sim_time_s / qss.lap_time == pytest.approx(
+        expected["lap_ratio"], abs=LAP_RATIO_ABS
+    )
+    assert summary.lateral_error_rms_m == pytest.approx(expected["rms"], rel=TRACKING_REL)
+    assert summary.lateral_error_max_m == pytest.approx(expected["max_error"], rel=TRACKING_REL)
+
+
+def test_paper_lap_nlp_laps_within_the_readme_share_of_the_baseline(paper_lap_runs):
+    _, runs = paper_lap_runs
+    ratio = runs["nlp"].sim_time_s / runs["qss-tracker"].sim_time_s
+    assert ratio == pytest.approx(README_NLP_OVER_QSS_TRACKER, abs=0.002)  # 0.07 s in 35.7 s
+
+
+def test_paper_obstacles_nlp_reproduces_the_readme_row():
+    """README `nearlimit compare paper-obstacles`, nlp: no collision, 0.32 m clearance (a
+    clearance halved, 0.16 m, fails: tolerance 0.1 m), the lap and the swerves' lateral error."""
+    from experiments.comparison import run_planner
+
+    scenario = load_scenario("paper-obstacles")
+    qss = qss_profile(scenario.path, ENV.scaled(scenario.mu), scenario.start_speed)
+    _, summary = run_planner(scenario, "nlp")
+    expected = README_PAPER_OBSTACLES_NLP
+    assert summary.end_reason == "finished"
+    assert summary.collisions == 0
+    assert summary.min_obstacle_clearance_m == pytest.approx(expected["clearance"], abs=0.1)
+    assert summary.sim_time_s == pytest.approx(expected["lap_s"], abs=LAP_S_ABS)
+    assert summary.sim_time_s / qss.lap_time == pytest.approx(expected["lap_ratio"], abs=0.01)
+    assert summary.mean_speed_mps == pytest.approx(expected["mean_speed"], abs=0.05)
+    assert summary.lateral_error_rms_m == pytest.approx(expected["rms"], rel=TRACKING_REL)
+    assert summary.lateral_error_max_m == pytest.approx(expected["max_error"], rel=TRACKING_REL)
 
 
 class AlwaysFails:
@@ -197,8 +276,12 @@ def test_a_planner_that_always_fails_still_yields_a_complete_run(tmp_path):
         AlwaysFails(), sc.path, ENV, sc.mu, sc.start_speed, config=RunConfig(time_limit=8.0)
     )
     summary = summarize(result, sc.name, "always-fails", ENV, sc.mu, sc.start_speed)
-    assert summary.plans > 10 and summary.plan_failures == summary.plans
-    assert summary.end_reason in {"time_limit", "finished", "left_road"}
+    # One plan per 0.1 s for 8 s, every one failed.
+    assert summary.plans == 80 and summary.plan_failures == summary.plans
+    # Braking at 3 m/s^2 from 10 m/s it stands still from about 3.4 s: the stall rule (5 s)
+    # would end the run at about 8.4 s, so the 8 s time limit comes first.
+    assert summary.end_reason == "time_limit" and summary.sim_time_s == pytest.approx(8.0)
+    assert not summary.finished and summary.lap_time_ratio_to_qss is None
 
 
 def test_a_car_that_stops_ends_the_run_as_stalled(tmp_path):
