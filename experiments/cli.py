@@ -287,6 +287,42 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_scenario_random(args: argparse.Namespace) -> int:
+    from experiments.random_scenario import (
+        RandomScenarioError,
+        random_scenario,
+        write_scenario_toml,
+    )
+    from experiments.scenario import load_scenario
+
+    try:
+        data = random_scenario(args.seed, moving=args.moving)
+    except RandomScenarioError as err:
+        print(f"nearlimit: {err}", file=sys.stderr)
+        return 2
+    out = Path(args.out or f"out/scenarios/{data['name']}.toml")
+    command = f"nearlimit scenario random --seed {args.seed}" + (" --moving" if args.moving else "")
+    write_scenario_toml(data, out, header=f"Written by `{command}`.\n{data['description']}")
+    scenario = load_scenario(out)
+    moving = sum(o.moving for o in scenario.obstacles)
+    print(
+        f"wrote {out}: {scenario.name}, path {scenario.path.length:.1f} m "
+        f"({len(data['segment'])} segments), {len(scenario.obstacles)} obstacles "
+        f"({moving} moving), start {scenario.start_speed} m/s, half width {scenario.half_width} m"
+    )
+    return 0
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+    return value
+
+
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
     from controllers.by_name import CONTROLLERS, DEFAULT_CONTROLLER
     from experiments.scenario import BUILTIN
@@ -427,6 +463,26 @@ def build_parser() -> argparse.ArgumentParser:
         "--figures", default="out/envelope", help="directory for the figures (empty: none)"
     )
     identify.set_defaults(func=_cmd_envelope_identify)
+
+    scenario = sub.add_parser("scenario", help="scenario files")
+    scenario_sub = scenario.add_subparsers(dest="scenario_command", required=True)
+    random = scenario_sub.add_parser(
+        "random",
+        help="write a random scenario (a path of straights, arcs and Bezier turns; obstacles "
+        "that always leave a 2.8 m passing gap)",
+    )
+    random.add_argument(
+        "--seed", type=_seed, required=True, help="random seed (the same seed, the same file)"
+    )
+    random.add_argument(
+        "--moving",
+        action="store_true",
+        help="about a third of the obstacles move (along the path, or drifting slowly)",
+    )
+    random.add_argument(
+        "--out", metavar="FILE", help="TOML file to write (default out/scenarios/NAME.toml)"
+    )
+    random.set_defaults(func=_cmd_scenario_random)
     return parser
 
 

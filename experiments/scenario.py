@@ -1,8 +1,25 @@
 """Scenario files (TOML, docs/design.md "Scenario file") and the built-in scenarios.
 
 A scenario is a reference path (segments or points), road friction, the start speed, an
-optional duration limit and circular obstacles. Every error names the file, the field and
-what is wrong (:class:`ScenarioError`).
+optional duration limit, the road's half-width and circular obstacles. Every error names the
+file, the field and what is wrong (:class:`ScenarioError`).
+
+Top-level keys: ``name``, ``description``, ``mu`` (default 1.0), ``start_speed`` (m/s,
+default 10.0), ``duration`` (s), ``half_width`` (m, default 5.0: the drivable half-width
+either side of the reference; a finite number, not smaller than the car's half width), and
+exactly one of ``[[segment]]`` tables, ``points = [[x, y], ...]`` or ``path = "NAME"``.
+
+``[[obstacle]]`` tables: ``radius`` (m, > 0) and the centre at t = 0, either along the path
+(``s``, m, within the path; ``offset``, m, positive left, default 0) or in the ground frame
+(``x``, ``y``, m). An obstacle may move:
+
+- ``vx``, ``vy`` (m/s, default 0): a constant ground-frame velocity;
+- ``speed`` (m/s, >= 0): a constant speed along the path at its ``offset`` (a slower car
+  ahead; past the path's end it goes on straight). Only with ``s``/``offset``, never with
+  ``vx``/``vy``; ``speed = 0`` is a static obstacle.
+
+No obstacle may cover the start point at t = 0. An obstacle may close the whole road: that is
+valid input (the car has to stop before it).
 """
 
 from __future__ import annotations
@@ -15,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from closed_loop.car import car_geometry
-from nearlimit.obstacles import CircleObstacle, footprint_clearance
+from nearlimit.obstacles import CircleObstacle, PathMotion, footprint_clearance
 from nearlimit.path import (
     Arc,
     BezierTurn,
@@ -30,6 +47,7 @@ from sim.vehicle import VehicleParams
 BUILTIN = ("paper-lap", "paper-obstacles", "esses")
 MIN_PATH_LENGTH = 30.0  # m, a path shorter than this cannot hold one planning horizon
 PLANNING_HORIZON = 3.0  # s, T: a path must be at least start_speed * T long
+DEFAULT_HALF_WIDTH = 5.0  # m, drivable half-width either side of the reference
 _CAR = car_geometry(VehicleParams())  # the car a scenario's start must leave room for
 
 _TOP_KEYS = {
@@ -42,13 +60,14 @@ _TOP_KEYS = {
     "path",
     "obstacle",
     "description",
+    "half_width",
 }
 _SEGMENT_KEYS = {
     "straight": {"length"},
     "arc": {"radius", "angle_deg"},
     "bezier": {"angle_deg", "length"},
 }
-_OBSTACLE_KEYS = {"s", "offset", "x", "y", "radius", "vx", "vy"}
+_OBSTACLE_KEYS = {"s", "offset", "x", "y", "radius", "vx", "vy", "speed"}
 
 
 class ScenarioError(ValueError):
@@ -66,6 +85,7 @@ class Scenario:
     obstacles: tuple[CircleObstacle, ...]
     duration: float | None  # s, time limit of a run (None: the runner's default)
     source: str  # file it was read from, or "built-in"
+    half_width: float = DEFAULT_HALF_WIDTH  # m, drivable half-width either side of the path
 
 
 def _number(
@@ -161,18 +181,34 @@ def _obstacle(table: Any, index: int, source: str, path: ReferencePath) -> Circl
     radius = _number(table, "radius", where, positive=True)
     vx = _number(table, "vx", where, required=False) or 0.0
     vy = _number(table, "vy", where, required=False) or 0.0
+    speed = _number(table, "speed", where, required=False)
     along_path = "s" in table or "offset" in table
     in_ground = "x" in table or "y" in table
     if along_path == in_ground:
         raise ScenarioError(
             f"{where}: give either s and offset (along the path) or x and y (ground frame)"
         )
+    if speed is not None:
+        if speed < 0:
+            raise ScenarioError(f"{where}: speed must be >= 0, got {speed}")
+        if "vx" in table or "vy" in table:
+            raise ScenarioError(
+                f"{where}: give either speed (along the path) or vx and vy (ground frame), not both"
+            )
+        if in_ground:
+            raise ScenarioError(
+                f"{where}: speed (along the path) needs the along-path form s and offset, not x and y"
+            )
     if along_path:
         s = _number(table, "s", where)
         offset = _number(table, "offset", where, required=False) or 0.0
         if not 0.0 <= s <= path.length:
             raise ScenarioError(f"{where}: s = {s} is outside the path [0, {path.length:.1f}] m")
         x, y = path.offset_point(s, offset)
+        if speed:  # speed = 0: a static obstacle
+            return CircleObstacle(
+                float(x), float(y), radius, along=PathMotion(path, s, offset, speed)
+            )
     else:
         x, y = _number(table, "x", where), _number(table, "y", where)
     return CircleObstacle(float(x), float(y), radius, vx, vy)
@@ -194,6 +230,12 @@ def parse_scenario(
     if start_speed < 0:
         raise ScenarioError(f"{source}: start_speed must be >= 0, got {start_speed}")
     duration = _number(data, "duration", source, positive=True, required=False)
+    half_width = _number(data, "half_width", source, required=False)
+    half_width = DEFAULT_HALF_WIDTH if half_width is None else half_width
+    if half_width < _CAR.half_width:
+        raise ScenarioError(
+            f"{source}: half_width = {half_width} m is smaller than the car's half width ({_CAR.half_width} m)"
+        )
     path = _path(data, source)
     needed = max(MIN_PATH_LENGTH, start_speed * PLANNING_HORIZON)
     if path.length < needed:
@@ -213,7 +255,7 @@ def parse_scenario(
             raise ScenarioError(
                 f"{source}: obstacle {i} at ({o.x:.1f}, {o.y:.1f}) covers the start point (overlaps the car by {-gap:.2f} m)"
             )
-    return Scenario(name, mu, start_speed, path, obstacles, duration, source)
+    return Scenario(name, mu, start_speed, path, obstacles, duration, source, half_width)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

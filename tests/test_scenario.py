@@ -142,3 +142,119 @@ def test_a_named_path_is_the_paper_path_and_errors_name_the_key():
     both = {"path": "paper", "segment": [{"kind": "straight", "length": 50.0}]}
     with pytest.raises(ScenarioError, match=r"exactly one of .* got segment, path"):
         parse_scenario(both, "named.toml")
+
+
+STRAIGHT = '[[segment]]\nkind = "straight"\nlength = 100.0\n'
+
+
+def test_half_width_defaults_to_5_m_and_is_read(tmp_path):
+    assert load_scenario("paper-lap").half_width == 5.0
+    assert load_scenario(_write(tmp_path, GOOD)).half_width == 5.0
+    narrow = load_scenario(_write(tmp_path, "half_width = 2.5\n" + STRAIGHT))
+    assert narrow.half_width == 2.5
+    # A road exactly as wide as the car is still a road.
+    from experiments.scenario import _CAR
+
+    exact = load_scenario(_write(tmp_path, f"half_width = {_CAR.half_width!r}\n" + STRAIGHT))
+    assert exact.half_width == _CAR.half_width
+
+
+def test_an_obstacle_with_speed_moves_along_the_path_at_its_offset(tmp_path):
+    from nearlimit.obstacles import PathMotion
+
+    text = GOOD + "[[obstacle]]\ns = 30.0\noffset = -1.0\nradius = 0.8\nspeed = 6.0\n"
+    scenario = load_scenario(_write(tmp_path, text))
+    o = scenario.obstacles[0]
+    assert o.moving and (o.x, o.y, o.radius) == pytest.approx((30.0, -1.0, 0.8))
+    assert isinstance(o.along, PathMotion) and o.along.path is scenario.path
+    assert (o.along.s, o.along.offset, o.along.speed) == (30.0, -1.0, 6.0)
+    # 10 s later it is 60 m further along the path (into the R 20 m arc), still 1 m right of it.
+    s, lateral = scenario.path.project(o.centre_at(10.0), s_hint=90.0)
+    assert (float(s), float(lateral)) == pytest.approx((90.0, -1.0), abs=1e-3)
+
+
+def test_speed_zero_is_a_static_obstacle_and_vx_vy_still_move(tmp_path):
+    text = (
+        STRAIGHT
+        + "[[obstacle]]\ns = 40.0\nradius = 0.5\nspeed = 0.0\n"
+        + "[[obstacle]]\ns = 60.0\noffset = 1.0\nradius = 0.5\nvx = -2.0\nvy = 0.5\n"
+    )
+    still, drifting = load_scenario(_write(tmp_path, text)).obstacles
+    assert not still.moving and still.along is None
+    assert drifting.moving and drifting.along is None
+    assert drifting.centre_at(2.0) == pytest.approx([56.0, 2.0])
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "half_width = 0.5\n" + STRAIGHT,
+            "half_width = 0.5 m is smaller than the car's half width (0.805 m)",
+        ),
+        (
+            "half_width = -5.0\n" + STRAIGHT,
+            "half_width = -5.0 m is smaller than the car's half width (0.805 m)",
+        ),
+        (
+            'half_width = "wide"\n' + STRAIGHT,
+            "field 'half_width' must be a finite number, got 'wide'",
+        ),
+        ("half_width = nan\n" + STRAIGHT, "field 'half_width' must be a finite number, got nan"),
+        (
+            STRAIGHT + "[[obstacle]]\ns = 50.0\nradius = 1.0\nspeed = -2\n",
+            "obstacle 1: speed must be >= 0, got -2.0",
+        ),
+        (
+            STRAIGHT
+            + "[[obstacle]]\ns = 50.0\nradius = 1.0\n[[obstacle]]\ns = 70.0\nradius = 1.0\nspeed = -0.5\n",
+            "obstacle 2: speed must be >= 0, got -0.5",
+        ),
+        (
+            STRAIGHT + '[[obstacle]]\ns = 50.0\nradius = 1.0\nspeed = "fast"\n',
+            "obstacle 1: field 'speed' must be a finite number, got 'fast'",
+        ),
+        (
+            STRAIGHT + "[[obstacle]]\nx = 50.0\ny = 0.0\nradius = 1.0\nspeed = 3.0\n",
+            "obstacle 1: speed (along the path) needs the along-path form s and offset, not x and y",
+        ),
+        (
+            STRAIGHT + "[[obstacle]]\ns = 50.0\nradius = 1.0\nspeed = 3.0\nvx = 1.0\n",
+            "obstacle 1: give either speed (along the path) or vx and vy (ground frame), not both",
+        ),
+        (
+            STRAIGHT + "[[obstacle]]\ns = 50.0\nradius = 1.0\nspeed = 3.0\nvy = 0.0\n",
+            "obstacle 1: give either speed (along the path) or vx and vy (ground frame), not both",
+        ),
+        (
+            STRAIGHT + "[[obstacle]]\ns = 50.0\nradius = 1.0\nspeeed = 3.0\n",
+            "obstacle 1: unknown field(s) ['speeed']; allowed: ['offset', 'radius', 's', 'speed', 'vx', 'vy', 'x', 'y']",
+        ),
+        (
+            "halfwidth = 4.0\n" + STRAIGHT,
+            "unknown field(s) ['halfwidth']; allowed: ...",
+        ),
+        (
+            STRAIGHT + "[[obstacle]]\ns = 1.0\nradius = 1.0\nspeed = 10.0\n",
+            "obstacle 1 at (1.0, 0.0) covers the start point (overlaps the car by ...",
+        ),
+        (
+            STRAIGHT + "[[obstacle]]\nx = 1.0\ny = 0.5\nradius = 1.0\nvx = 20.0\n",
+            "obstacle 1 at (1.0, 0.5) covers the start point (overlaps the car by ...",
+        ),
+    ],
+)
+def test_bad_new_keys_get_a_message_naming_file_field_and_value(tmp_path, text, message):
+    path = _write(tmp_path, text, "bad.toml")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    if message.endswith("..."):  # the rest of the message is a measured number
+        assert str(info.value).startswith(f"{path}: {message[:-3]}")
+    else:
+        assert str(info.value) == f"{path}: {message}"
+
+
+def test_an_obstacle_may_close_the_whole_road(tmp_path):
+    text = "half_width = 2.0\n" + STRAIGHT + "[[obstacle]]\ns = 60.0\nradius = 3.0\n"
+    scenario = load_scenario(_write(tmp_path, text))
+    assert scenario.half_width == 2.0 and scenario.obstacles[0].radius == 3.0
