@@ -7,11 +7,14 @@ state when they differ by more than ``stitch_position`` m or ``stitch_speed`` m/
 ``stitching=False`` plans from the measured state as the paper's Algorithm 1 reads.
 
 A run ends at the path's end, at the time limit, when the car leaves the road (lateral
-error above ``max_lateral_error``), spins (sideslip above ``max_sideslip``) or stalls
+more than ``off_road_margin`` beyond the road's ``half_width``), spins (sideslip above ``max_sideslip``) or stalls
 (stands still for ``stall_time``: a planner stuck in front of an obstacle would otherwise run
 to the time limit). A planner
-failure never stops a run: the planner's fallback plan is used and counted. Observers get
-a :class:`StepRecord` every controller step.
+failure never stops a run: the planner's fallback plan is used and counted. Moving obstacles
+are placed where they stand at each replanning (and predicted per stage by the request).
+Every plan that is driven is checked (:func:`nearlimit.plan_check.check_plan`, against the
+true obstacle motion and the road's half width) and counted when it fails, whichever planner
+made it. Observers get a :class:`StepRecord` every controller step.
 """
 
 from __future__ import annotations
@@ -23,13 +26,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from closed_loop.car import parabola_margins
+from closed_loop.car import car_geometry, parabola_margins
 from controllers.by_name import DEFAULT_CONTROLLER, make_controller
 from controllers.speed_loop import ControlOutput
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.horizon import HorizonConfig, prepare_request
 from nearlimit.obstacles import CircleObstacle, PlacedObstacle, place_obstacle
 from nearlimit.path import ReferencePath
+from nearlimit.plan_check import check_plan
 from nearlimit.planning import DI, Plan, Planner, PlanRequest
 from sim.plant import Plant, PlantOutputs, PlantStateError, S
 from sim.vehicle import VehicleParams
@@ -47,7 +51,7 @@ class RunConfig:
     stitching: bool = True
     stitch_position: float = 1.0  # m
     stitch_speed: float = 1.5  # m/s
-    max_lateral_error: float = 6.0  # m, beyond this the car has left the road
+    off_road_margin: float = 1.0  # m, beyond half_width + this the car has left the road
     max_sideslip: float = 0.7  # rad, beyond this the car is spinning
     stall_speed: float = 0.3  # m/s, below this the car counts as standing
     stall_time: float = 5.0  # s standing still (after the start) that ends the run as stalled
@@ -103,9 +107,13 @@ class RunResult:
     plans: int
     plan_failures: int
     stitch_resets: int
+    unsafe_plans_driven: int  # plans tracked that fail the plan check (nearlimit.plan_check)
+    plans_rejected: int  # plans the safety guard rejected before returning another
+    emergency_plans: int  # the safety guard's emergency braking plans driven
     solve_times: np.ndarray  # (plans,) s
     path: ReferencePath
     obstacles: tuple[CircleObstacle, ...]
+    half_width: float  # m, the road's drivable half width
 
 
 def _measured_di_state(x: np.ndarray) -> np.ndarray:
@@ -132,6 +140,7 @@ def run_closed_loop(
     observers: Sequence[Callable[[StepRecord], None]] = (),
     plant: Plant | None = None,
     progress: Callable[[float], None] | None = None,
+    half_width: float = 5.0,
 ) -> RunResult:
     """Drive ``planner`` on ``path`` (module docstring). ``progress`` gets the arc length."""
     vehicle = vehicle or VehicleParams()
@@ -143,7 +152,12 @@ def run_closed_loop(
     controller.reset()
     planner.reset()
     margins = parabola_margins(vehicle)
-    placed: tuple[PlacedObstacle, ...] = tuple(place_obstacle(o, path, margins) for o in obstacles)
+    car = car_geometry(vehicle)
+    static: tuple[PlacedObstacle, ...] = tuple(
+        place_obstacle(o, path, margins) for o in obstacles if not o.moving
+    )
+    moving = tuple(o for o in obstacles if o.moving)
+    unsafe, rejected, emergencies = 0, 0, 0
     start_xy = path.position(0.0)
     state = plant.rolling_state(
         start_speed, x=float(start_xy[0]), y=float(start_xy[1]), psi=float(path.heading_at(0.0))
@@ -164,7 +178,7 @@ def run_closed_loop(
         if s >= path.length - config.end_margin:
             end_reason = "finished"
             break
-        if abs(lateral) > config.max_lateral_error:
+        if abs(lateral) > half_width + config.off_road_margin:
             end_reason = "left_road"
             break
         if abs(sideslip) > config.max_sideslip:
@@ -191,6 +205,7 @@ def run_closed_loop(
                     start, stitched = planned, True
                 else:
                     resets += 1
+            placed = static + tuple(place_obstacle(o, path, margins, time=t) for o in moving)
             request = prepare_request(
                 start, path, envelope, mu, placed, time=t, s_hint=s, config=config.horizon
             )
@@ -198,6 +213,9 @@ def run_closed_loop(
             plan = planner.plan(request)
             solve_times.append(wallclock.perf_counter() - solve_start)
             failures += not plan.success
+            rejected += len(plan.rejected)
+            emergencies += plan.emergency
+            unsafe += not check_plan(plan, path, half_width, tuple(obstacles), car).safe
         control = controller.step(state, plan, t)
         outputs = plant.outputs(state, control.inputs)
         record = StepRecord(
@@ -239,7 +257,11 @@ def run_closed_loop(
         plans=len(solve_times),
         plan_failures=failures,
         stitch_resets=resets,
+        unsafe_plans_driven=unsafe,
+        plans_rejected=rejected,
+        emergency_plans=emergencies,
         solve_times=np.array(solve_times),
         path=path,
         obstacles=tuple(obstacles),
+        half_width=half_width,
     )

@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from closed_loop.car import car_geometry
 from closed_loop.runner import RunResult
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.obstacles import footprint_clearance
@@ -37,6 +38,13 @@ class RunSummary:
     lap_time_ratio_to_qss: float | None  # None when the lap did not finish
     max_sideslip_deg: float
     stitch_resets: int
+    half_width_m: float  # the road's drivable half width
+    road_departures: int  # times the footprint left the road (a corner beyond half_width)
+    max_footprint_offset_m: float  # farthest footprint corner from the path
+    unsafe_plans_driven: int  # driven plans that fail the plan check (must be 0 for MPCs)
+    plans_rejected: int  # plans the safety guard rejected
+    emergency_plans: int  # emergency braking plans driven
+    blocked_by: int | None  # 1-based obstacle the car stopped in front of (end_reason stalled)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -62,6 +70,30 @@ def obstacle_clearances(result: RunResult, vehicle: VehicleParams) -> np.ndarray
     return np.column_stack(columns)
 
 
+def footprint_offsets(result: RunResult, vehicle: VehicleParams) -> np.ndarray:
+    """(steps,) the largest lateral offset of the footprint's corners from the path, m."""
+    trace = result.trace
+    if not trace.rows:
+        return np.zeros(0)
+    car = car_geometry(vehicle)
+    relative = trace.column("psi") - result.path.heading_at(trace.column("s"))
+    across = np.abs(car.half_length * np.sin(relative)) + car.half_width * np.abs(np.cos(relative))
+    return np.abs(trace.column("lateral_error")) + across
+
+
+def departures(offsets: np.ndarray, half_width: float) -> int:
+    """How many times the footprint went from on the road to off it."""
+    off = offsets > half_width
+    return int(np.sum(off[1:] & ~off[:-1]) + (off[0] if len(off) else 0))
+
+
+def blocking_obstacle(result: RunResult, clearances: np.ndarray) -> int | None:
+    """The 1-based obstacle nearest to the car when a run stalled (None otherwise)."""
+    if result.end_reason != "stalled" or clearances.size == 0:
+        return None
+    return int(np.argmin(clearances[-1])) + 1
+
+
 def summarize(
     result: RunResult,
     scenario: str,
@@ -79,6 +111,7 @@ def summarize(
     xy = np.column_stack([trace.column("x"), trace.column("y")])
     distance = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
     clearances = obstacle_clearances(result, vehicle)
+    offsets = footprint_offsets(result, vehicle)
     qss = qss_profile(result.path, envelope.scaled(mu), start_speed)
     finished = result.end_reason == "finished"
     times = result.solve_times * 1e3 if result.plans else np.zeros(1)
@@ -109,4 +142,11 @@ def summarize(
         if len(lateral)
         else 0.0,
         stitch_resets=result.stitch_resets,
+        half_width_m=result.half_width,
+        road_departures=departures(offsets, result.half_width),
+        max_footprint_offset_m=float(offsets.max()) if offsets.size else 0.0,
+        unsafe_plans_driven=result.unsafe_plans_driven,
+        plans_rejected=result.plans_rejected,
+        emergency_plans=result.emergency_plans,
+        blocked_by=blocking_obstacle(result, clearances),
     )

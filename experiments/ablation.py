@@ -36,7 +36,8 @@ def ablation_steps() -> list[tuple[str, Setup]]:
     add("+ per-stage speed targets (pitfall 4)", stage_speed_bounds=True)
     add("+ friction-circle cap (pitfall 2)", friction_cap=True)
     add("+ Stanley tracking controller", controller="stanley")
-    add("+ stall escape (= defaults)", stall_escape=True)
+    add("+ stall escape", stall_escape=True)
+    add("+ safety guard (= defaults)", safety_guard=True)
     return steps
 
 

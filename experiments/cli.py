@@ -133,6 +133,7 @@ def _setup(args: argparse.Namespace):
         friction_cap=not args.no_friction_cap,
         stage_speed_bounds=not args.no_stage_speed_bounds,
         stall_escape=not args.no_stall_escape,
+        safety_guard=not args.no_safety_guard,
     )
 
 
@@ -382,6 +383,11 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         "--no-stall-escape",
         action="store_true",
         help="MPC planners: no second, obstacle-free guess when a plan stops for an obstacle",
+    )
+    parser.add_argument(
+        "--no-safety-guard",
+        action="store_true",
+        help="MPC planners: drive plans without checking them first (the paper)",
     )
 
 

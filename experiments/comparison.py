@@ -63,6 +63,7 @@ def run_planner(
         setup.stage_speed_bounds,
         setup.stall_escape,
         car_geometry(vehicle),
+        setup.safety_guard,
     )
     controller = make_controller(
         setup.controller, vehicle, scenario.mu, config.control_period, setup.friction_cap
@@ -79,6 +80,7 @@ def run_planner(
         config=config,
         observers=observers,
         progress=progress,
+        half_width=scenario.half_width,
     )
     return result, summarize(result, scenario.name, name, env, scenario.mu, scenario.start_speed)
 

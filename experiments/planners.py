@@ -32,11 +32,13 @@ def make_planner(
     stage_speed_bounds: bool = True,
     stall_escape: bool = True,
     car: CarGeometry | None = None,
+    safety_guard: bool = True,
 ) -> Planner:
     """A planner by its command-line name; ``qss-tracker`` needs the scenario (its path).
     ``stage_speed_bounds`` turns on the per-stage v_max of the MPC planners (pitfall 4);
     ``stall_escape`` wraps them in :class:`nearlimit.escape.StallEscape`; ``car`` is the
-    kinematic bicycle's geometry (default: the simulated car's)."""
+    kinematic bicycle's geometry (default: the simulated car's); ``safety_guard`` wraps them in
+    :class:`nearlimit.guard.SafetyGuard` (needs the scenario: its path and half width)."""
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
     if name == "qss-tracker":
@@ -67,8 +69,15 @@ def make_planner(
             settings=settings,
             name=name,
         )
+    car = car or car_geometry(VehicleParams())
     if stall_escape:
         from nearlimit.escape import StallEscape
 
-        return StallEscape(planner)
+        planner = StallEscape(planner)
+    if safety_guard:
+        if scenario is None:
+            raise UnknownPlannerError("the safety guard needs the scenario (path and half width)")
+        from nearlimit.guard import SafetyGuard
+
+        planner = SafetyGuard(planner, scenario.path, scenario.half_width, car)
     return planner

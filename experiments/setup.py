@@ -17,6 +17,7 @@ class Setup:
     stitching: bool = True  # docs/design.md, pitfall 1
     friction_cap: bool = True  # docs/design.md, pitfall 2, in the speed loop
     stage_speed_bounds: bool = True  # docs/design.md, pitfall 4, in planner_nlp and planner_convex
+    safety_guard: bool = True  # nearlimit.guard: every plan checked before it is driven
     stall_escape: bool = True  # nearlimit.escape: a second guess when a plan stops for an obstacle
     horizon: HorizonConfig = field(default_factory=HorizonConfig)  # pitfalls 3 and 5
 
@@ -31,6 +32,7 @@ def paper_setup() -> Setup:
         friction_cap=False,
         stage_speed_bounds=False,
         stall_escape=False,
+        safety_guard=False,
         horizon=HorizonConfig(
             reference="poly", window="paper", kappa_source="fit", lateral_limit="paper"
         ),

@@ -23,6 +23,11 @@ from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
 logger = logging.getLogger(__name__)
 
 
+def without_obstacles(request: PlanRequest) -> PlanRequest:
+    """The same request on a clear road."""
+    return replace(request, obstacles=(), obstacle_sigma=(), obstacle_circles=())
+
+
 class StallEscape:
     """``planner`` with the escape of the module docstring; a :class:`Planner` itself."""
 
@@ -34,6 +39,12 @@ class StallEscape:
 
     def reset(self) -> None:
         self.planner.reset()
+
+    def snapshot(self) -> object:
+        return self.planner.snapshot()
+
+    def restore(self, snapshot: object) -> None:
+        self.planner.restore(snapshot)
 
     def holds_back(self, plan: Plan, request: PlanRequest) -> bool:
         """True when the plan's speeds fall short of its targets by more than ``shortfall``
@@ -48,7 +59,7 @@ class StallEscape:
         if not self.holds_back(first, request):
             return first
         after_first = self.planner.snapshot()
-        self.planner.plan(replace(request, obstacles=(), obstacle_sigma=()))
+        self.planner.plan(without_obstacles(request))
         second = self.planner.plan(request)
         if second.success and second.cost < first.cost:
             self.escapes += 1

@@ -112,6 +112,19 @@ def speed_bound(
     return float(min(v0 + a_max * horizon, np.sqrt(lateral_accel / max(kappa_max, _KAPPA_FLOOR))))
 
 
+def _within(
+    placed: PlacedObstacle, path: ReferencePath, lo: float, hi: float, time: float, horizon: float
+) -> bool:
+    """Whether an obstacle is on [lo, hi] (m of arc length) at some time of the horizon: at
+    its placed s, or, moving, where it will be at the horizon's end."""
+    if lo <= placed.s <= hi:
+        return True
+    if not placed.obstacle.moving:
+        return False
+    s_end, _ = path.project(placed.obstacle.centre_at(time + horizon))
+    return lo <= float(s_end) <= hi or (placed.s - lo) * (float(s_end) - lo) < 0
+
+
 def prepare_request(
     state,
     path: ReferencePath,
@@ -173,7 +186,10 @@ def prepare_request(
     speed_limit = np.sqrt(lateral_accel / np.maximum(kappa_lim, _KAPPA_FLOOR))
 
     lo, hi = s0 - config.obstacle_behind, s0 + window[1] + config.obstacle_ahead_extra
-    relevant = sorted((o for o in obstacles if lo <= o.s <= hi), key=lambda o: abs(o.s - s0))
+    relevant = sorted(
+        (o for o in obstacles if _within(o, path, lo, hi, time, config.horizon)),
+        key=lambda o: abs(o.s - s0),
+    )
     return PlanRequest(
         time=float(time),
         state=x,
@@ -189,6 +205,7 @@ def prepare_request(
         envelope=env,
         obstacles=tuple(o.parabola for o in relevant),
         obstacle_sigma=tuple(float(o.s - s0) for o in relevant),
+        obstacle_circles=tuple(o.obstacle for o in relevant),
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
     )

@@ -220,15 +220,36 @@ def place_obstacle(
     path: ReferencePath,
     margins: ParabolaMargins = ParabolaMargins(),
     s_hint=None,
+    time: float = 0.0,
 ) -> PlacedObstacle:
-    """Locate an obstacle on the path and build its bounding parabola (axis = path tangent)."""
-    s, offset = path.project(np.array([obstacle.x, obstacle.y]), s_hint=s_hint)
+    """Locate an obstacle on the path where it stands at ``time`` (s) and build its bounding
+    parabola there (axis = path tangent). The placed obstacle keeps ``obstacle`` itself, whose
+    :meth:`~CircleObstacle.centre_at` predicts it at any time."""
+    centre = obstacle.centre_at(time)
+    s, offset = path.project(centre, s_hint=s_hint)
     s, offset = float(s), float(offset)
     side = passing_side(offset, float(path.curvature_at(s)))
     parabola = bounding_parabola(
-        (obstacle.x, obstacle.y), obstacle.radius, float(path.heading_at(s)), side, margins
+        (float(centre[0]), float(centre[1])),
+        obstacle.radius,
+        float(path.heading_at(s)),
+        side,
+        margins,
     )
     return PlacedObstacle(obstacle, s, offset, parabola)
+
+
+def moved(parabola: Parabola, centre, axis_heading: float, side: int | None = None) -> Parabola:
+    """The same parabola (vertex offset, width) around ``centre`` (2,) m with its axis at
+    ``axis_heading`` rad, on ``side`` (default: its own): a moving obstacle's parabola at a
+    later stage, or the other passing side."""
+    return _parabola(
+        (float(centre[0]), float(centre[1])),
+        float(axis_heading),
+        parabola.side if side is None else side,
+        parabola.vertex_offset,
+        parabola.width_coefficient,
+    )
 
 
 def footprint_clearance(

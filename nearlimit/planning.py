@@ -9,7 +9,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from nearlimit.envelope import AccelerationEnvelope
-from nearlimit.obstacles import Parabola
+from nearlimit.obstacles import CircleObstacle, Parabola
 from nearlimit.reference import PiecewisePolynomial
 
 
@@ -58,6 +58,8 @@ class PlanRequest:
     speed_limit_sigma: np.ndarray  # (m,) m, relative arc lengths of the speed-limit samples
     speed_limit: np.ndarray  # (m,) m/s, sqrt(a_lat / |kappa(s)|) of the path (beyond the paper)
     obstacle_sigma: tuple[float, ...] = ()  # m, each obstacle's arc length relative to s0
+    obstacle_circles: tuple[CircleObstacle, ...] = ()  # the obstacles behind ``obstacles``
+    # (same order), with their motion: centre_at(t) predicts each at any absolute time t, s
 
     def __post_init__(self):
         for name in ("state", "speed_limit_sigma", "speed_limit"):
@@ -133,6 +135,9 @@ class Plan:
     speed_target: np.ndarray = field(
         default_factory=lambda: np.zeros(0)
     )  # (K,) m/s, the speed the planner aimed at for the states k = 1..K (empty: none)
+    emergency: bool = False  # True for the safety guard's emergency braking plan
+    rejected: tuple = field(default=(), compare=False)  # (Plan, reason) pairs the safety
+    # guard (nearlimit.guard) rejected for this request before returning this plan
 
     def __post_init__(self):
         for name in (

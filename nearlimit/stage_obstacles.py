@@ -6,25 +6,47 @@ blocks the road far from the obstacle (measured on paper-obstacles: every planne
 the road 40 m before the first half circle). Each stage sees only the obstacles within
 ``window`` m of its predicted position along the path, with the parabola's axis turned to
 the reference's tangent there (the paper's "a different parabola for each time step").
+A moving obstacle is seen at each stage where it is predicted to be at that stage's time
+(:meth:`nearlimit.obstacles.CircleObstacle.centre_at`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from nearlimit.obstacles import turned
+from nearlimit.obstacles import moved
 from nearlimit.planning import PlanRequest
 
 INACTIVE_PARABOLA = (-1.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # p = -1: no slack can feel it
 
 
+def stage_centres(request: PlanRequest, slots: int) -> list[np.ndarray | None]:
+    """Per obstacle slot: its predicted centres (K, 2) m at the times of the states k = 1..K
+    when it moves, None when it stands still."""
+    times = request.time + request.step * np.arange(1, request.steps + 1)
+    circles = request.obstacle_circles[:slots]
+    centres = [c.centre_at(times) if c.moving else None for c in circles]
+    return centres + [None] * (len(request.obstacles[:slots]) - len(centres))
+
+
+def stage_obstacle_sigma(request: PlanRequest, slots: int) -> np.ndarray:
+    """(K, slots) each obstacle's arc length relative to s0 at the time of each state k = 1..K
+    (m): where it stands, moved along the path tangent at it by its predicted displacement."""
+    sigma = np.full((request.steps, slots), np.inf)
+    centres = stage_centres(request, slots)
+    for j, obstacle_sigma in enumerate(request.obstacle_sigma[:slots]):
+        sigma[:, j] = obstacle_sigma
+        if centres[j] is not None:
+            parabola = request.obstacles[j]
+            tangent = np.array([np.cos(parabola.axis_heading), np.sin(parabola.axis_heading)])
+            sigma[:, j] += (centres[j] - np.asarray(parabola.centre)) @ tangent
+    return sigma
+
+
 def obstacle_mask(request: PlanRequest, sigma: np.ndarray, slots: int, window: float) -> np.ndarray:
     """(K, slots): 1 where the predicted sigma of state k + 1 (sigma is (K+1,), m) is within
-    ``window`` m of obstacle j's sigma, else 0 (and 0 for unused slots)."""
-    mask = np.zeros((len(sigma) - 1, slots))
-    for j, obstacle_sigma in enumerate(request.obstacle_sigma[:slots]):
-        mask[:, j] = np.abs(sigma[1:] - obstacle_sigma) <= window
-    return mask
+    ``window`` m of obstacle j's sigma at that time, else 0 (and 0 for unused slots)."""
+    return (np.abs(sigma[1:, None] - stage_obstacle_sigma(request, slots)) <= window).astype(float)
 
 
 def stage_parabolas(
@@ -33,7 +55,9 @@ def stage_parabolas(
     """Parabola coefficients (K, slots, 6) and mask (K, slots) for the states k = 1..K.
 
     With ``sigma`` None, every stage sees every obstacle as given; otherwise see the module
-    docstring. Obstacles beyond ``slots`` are left out (nearest first, as in the request).
+    docstring. A moving obstacle's parabola at stage k is centred on its predicted position
+    at that stage's time. Obstacles beyond ``slots`` are left out (nearest first, as in the
+    request).
     """
     steps = request.steps
     coefficients = np.tile(np.array(INACTIVE_PARABOLA), (steps, slots, 1))
@@ -45,7 +69,9 @@ def stage_parabolas(
         return coefficients, mask
     mask = obstacle_mask(request, sigma, slots, window)
     heading = np.arctan2(request.ref_y(sigma[1:], 1), request.ref_x(sigma[1:], 1))
+    centres = stage_centres(request, slots)
     for j, o in enumerate(obstacles):
         for k in range(steps):
-            coefficients[k, j] = turned(o, heading[k]).coefficients
+            centre = o.centre if centres[j] is None else centres[j][k]
+            coefficients[k, j] = moved(o, centre, heading[k]).coefficients
     return coefficients, mask

@@ -1,0 +1,170 @@
+"""The safety guard: no plan is driven before it passes the plan check (beyond the paper).
+
+:class:`SafetyGuard` wraps an MPC planner (as the stall escape does). Each plan is checked
+densely (:func:`nearlimit.plan_check.check_plan`: footprint against every obstacle at its
+predicted position, corners within the road's half width). A plan that fails is rejected and
+other starts are tried, each from the planner's state before the first solve:
+
+1. the obstacle-free guess: plan once on a clear road, then again with the obstacles from
+   there (the stall escape's second start);
+2. the other passing side of the nearest obstacle (its parabola mirrored);
+3. a braking guess: the same request with its speed targets lowered to a stop.
+
+The cheapest plan that passes is returned and the planner is left warm from it. When none
+passes, the guard returns an **emergency plan**: the hardest braking the envelope allows at
+the current speed, along the last plan that passed (its path, re-timed), or along the
+reference when there is none; flagged ``emergency=True``. Every rejected plan and its reason
+travel with the returned plan (``Plan.rejected``), for the run summary and Rerun.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import replace
+
+import numpy as np
+
+from nearlimit.car import CarGeometry
+from nearlimit.escape import without_obstacles
+from nearlimit.fallback import braking_plan
+from nearlimit.obstacles import moved
+from nearlimit.path import ReferencePath
+from nearlimit.plan_check import PlanCheck, check_plan
+from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
+
+logger = logging.getLogger(__name__)
+
+
+def other_side(request: PlanRequest) -> PlanRequest | None:
+    """The request with its nearest obstacle passed on the other side (None without one)."""
+    if not request.obstacles:
+        return None
+    nearest = request.obstacles[0]
+    flipped = moved(nearest, nearest.centre, nearest.axis_heading, side=-nearest.side)
+    return replace(request, obstacles=(flipped, *request.obstacles[1:]))
+
+
+def braking_targets(request: PlanRequest) -> PlanRequest:
+    """The request with a speed target of zero: the planner brakes as hard as its cost says."""
+    return replace(request, v_max=0.0)
+
+
+def along(plan: Plan, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (n, 2) and course angles (n,) at ``distance`` (n,) m along ``plan``'s
+    positions from its first, continued straight past its end."""
+    step = np.diff(plan.xy, axis=0)
+    length = np.hypot(step[:, 0], step[:, 1])
+    cumulative = np.concatenate([[0.0], np.cumsum(length)])
+    heading = np.where(length > 1e-6, np.arctan2(step[:, 1], step[:, 0]), plan.heading[:-1])
+    inside = np.minimum(distance, cumulative[-1])
+    xy = np.column_stack(
+        [np.interp(inside, cumulative, plan.xy[:, 0]), np.interp(inside, cumulative, plan.xy[:, 1])]
+    )
+    k = np.clip(np.searchsorted(cumulative, inside, side="right") - 1, 0, len(heading) - 1)
+    beyond = (distance - inside)[:, None]
+    course = heading[k]
+    return xy + beyond * np.column_stack([np.cos(course), np.sin(course)]), course
+
+
+class SafetyGuard:
+    """``planner`` guarded by the plan check (module docstring); a Planner itself."""
+
+    def __init__(
+        self,
+        planner: WarmStartedPlanner,
+        path: ReferencePath,
+        half_width: float,
+        car: CarGeometry,
+        margin: float = 0.0,
+    ):
+        self.planner = planner
+        self.path = path
+        self.half_width = half_width
+        self.car = car
+        self.margin = margin
+        self.name = planner.name
+        self._last_safe: Plan | None = None
+
+    def reset(self) -> None:
+        self.planner.reset()
+        self._last_safe = None
+
+    def snapshot(self) -> object:
+        return self.planner.snapshot(), self._last_safe
+
+    def restore(self, snapshot: object) -> None:
+        inner, self._last_safe = snapshot
+        self.planner.restore(inner)
+
+    def check(self, plan: Plan, request: PlanRequest) -> PlanCheck:
+        return check_plan(
+            plan, self.path, self.half_width, request.obstacle_circles, self.car, self.margin
+        )
+
+    def _alternatives(self, request: PlanRequest):
+        """(name, plan) of each other start, every one from the state before the first solve."""
+        start = self.planner.snapshot()
+        if request.obstacles:
+            self.planner.restore(start)
+            self.planner.plan(without_obstacles(request))
+            yield "obstacle-free guess", self.planner.plan(request)
+            flipped = other_side(request)
+            self.planner.restore(start)
+            yield "other side", self.planner.plan(flipped)
+        self.planner.restore(start)
+        yield "braking guess", self.planner.plan(braking_targets(request))
+
+    def plan(self, request: PlanRequest) -> Plan:
+        before = self.planner.snapshot()
+        first = self.planner.plan(request)
+        verdict = self.check(first, request)
+        if verdict.safe:
+            self._last_safe = first
+            return first
+        rejected = [(first, verdict.reason)]
+        best: tuple[Plan, object] | None = None
+        self.planner.restore(before)
+        for name, candidate in self._alternatives(request):
+            result = self.check(candidate, request)
+            if not result.safe:
+                rejected.append((candidate, f"{name}: {result.reason}"))
+            elif best is None or candidate.cost < best[0].cost or not np.isfinite(best[0].cost):
+                best = (candidate, self.planner.snapshot())
+        if best is not None:
+            plan, state = best
+            self.planner.restore(state)
+            self._last_safe = plan
+            return replace(plan, rejected=tuple(rejected))
+        self.planner.restore(before)
+        emergency = self.emergency_plan(request)
+        logger.info(
+            "%s at t = %.2f s: no plan passed the check (%s); emergency braking",
+            self.name,
+            request.time,
+            rejected[0][1],
+        )
+        return replace(emergency, rejected=tuple(rejected))
+
+    def emergency_plan(self, request: PlanRequest) -> Plan:
+        """Hardest braking (module docstring), positions along the last safe plan or the
+        reference."""
+        deceleration = abs(float(request.a_min))
+        reference = braking_plan(
+            request, deceleration, "emergency", status="emergency", message="no plan passed the check"
+        )
+        plan = replace(reference, emergency=True)
+        if self._last_safe is None:
+            return plan
+        start = self._last_safe
+        distance_now = np.interp(request.time, start.t, _travelled(start))
+        xy, course = along(start, distance_now + plan.sigma)
+        candidate = replace(plan, xy=xy, heading=course)
+        if self.check(candidate, request).safe or not self.check(plan, request).safe:
+            return candidate
+        return plan
+
+
+def _travelled(plan: Plan) -> np.ndarray:
+    """(K+1,) m travelled along the plan's positions up to each stage."""
+    step = np.diff(plan.xy, axis=0)
+    return np.concatenate([[0.0], np.cumsum(np.hypot(step[:, 0], step[:, 1]))])

@@ -1,0 +1,109 @@
+"""Every plan checked before it is driven: footprint against obstacles and the road's edges.
+
+A plan passes when, sampled at most ``spacing`` s apart over its whole horizon (not only at
+its stages), the car's footprint rectangle (:class:`nearlimit.car.CarGeometry`, centred on
+the centre of gravity and turned to the plan's course angle) keeps ``margin`` m from every
+obstacle circle at that obstacle's predicted position at the same time
+(:meth:`~nearlimit.obstacles.CircleObstacle.centre_at`), and each of its corners stays within
+``half_width`` m of the reference path.
+
+The course angle is the direction of the planned motion (from the planned positions), not
+the planned heading: the double integrator's heading carries little physical meaning
+(docs/design.md, pitfall 6), and the car's body follows its velocity within its sideslip.
+A corner's lateral offset is the centre's offset plus the corner's position across the path
+tangent at the closest point (exact on a straight; on a curve of radius R the error is of
+order half_length^2 / (2 R), 0.13 m at R = 20 m, on the conservative side for the outer
+corners).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nearlimit.car import CarGeometry
+from nearlimit.obstacles import CircleObstacle, footprint_clearance
+from nearlimit.path import ReferencePath
+from nearlimit.planning import Plan
+
+CHECK_SPACING = 0.05  # s, largest time between two checked samples of a plan
+
+
+@dataclass(frozen=True)
+class PlanCheck:
+    """The verdict on one plan."""
+
+    safe: bool
+    reason: str  # empty when safe; else what failed first, where and when
+    min_obstacle_clearance_m: float  # footprint to the nearest circle (inf without obstacles)
+    max_footprint_offset_m: float  # farthest corner from the path, m (road edge at half_width)
+
+
+def sample_times(plan: Plan, spacing: float = CHECK_SPACING) -> np.ndarray:
+    """(n,) times covering the plan from its first to its last time, at most ``spacing`` apart."""
+    count = max(int(np.ceil((plan.t[-1] - plan.t[0]) / spacing)), 1) + 1
+    return np.linspace(plan.t[0], plan.t[-1], count)
+
+
+def course_angles(plan: Plan, t: np.ndarray) -> np.ndarray:
+    """(n,) rad: direction of the planned motion at times ``t``; the planned heading where the
+    plan stands still (less than 1 cm between stages)."""
+    step = np.diff(plan.xy, axis=0)
+    moving = np.hypot(step[:, 0], step[:, 1]) > 0.01
+    angle = np.where(moving, np.arctan2(step[:, 1], step[:, 0]), plan.heading[:-1])
+    k = np.clip(np.searchsorted(plan.t, t, side="right") - 1, 0, len(angle) - 1)
+    return angle[k]
+
+
+def plan_positions(plan: Plan, t: np.ndarray) -> np.ndarray:
+    """(n, 2) planned positions at times ``t`` (linear between stages)."""
+    return np.column_stack([np.interp(t, plan.t, plan.xy[:, 0]), np.interp(t, plan.t, plan.xy[:, 1])])
+
+
+def corner_offsets(
+    path: ReferencePath, xy: np.ndarray, course: np.ndarray, car: CarGeometry, s_hint: float
+) -> np.ndarray:
+    """(n,) the largest |lateral offset| of the footprint's four corners from ``path``, m."""
+    s, lateral = path.project(xy, s_hint=np.full(len(xy), s_hint), window=max(60.0, 2 * _span(xy)))
+    relative = course - path.heading_at(s)
+    across = np.abs(car.half_length * np.sin(relative)) + car.half_width * np.abs(np.cos(relative))
+    return np.abs(lateral) + across
+
+
+def _span(xy: np.ndarray) -> float:
+    return float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
+
+
+def check_plan(
+    plan: Plan,
+    path: ReferencePath,
+    half_width: float,
+    obstacles: tuple[CircleObstacle, ...],
+    car: CarGeometry,
+    margin: float = 0.0,
+    spacing: float = CHECK_SPACING,
+) -> PlanCheck:
+    """The check of the module docstring; obstacles are given at their t = 0 (the run's start)
+    and moved to each sampled time of the plan."""
+    if not (np.all(np.isfinite(plan.xy)) and np.all(np.isfinite(plan.t))):
+        return PlanCheck(False, "the plan is not finite", -np.inf, np.inf)
+    t = sample_times(plan, spacing)
+    xy = plan_positions(plan, t)
+    course = course_angles(plan, t)
+    offsets = corner_offsets(path, xy, course, car, s_hint=plan.s0)
+    worst_offset = float(offsets.max())
+    clearance, reason = np.inf, ""
+    for index, obstacle in enumerate(obstacles, start=1):
+        gaps = footprint_clearance(
+            xy, course, car.half_length, car.half_width, obstacle.centre_at(t), obstacle.radius
+        )
+        k = int(np.argmin(gaps))
+        if gaps[k] < clearance:
+            clearance = float(gaps[k])
+            if clearance < margin and not reason:
+                reason = f"obstacle {index} at t = {t[k]:.2f} s: footprint {-gaps[k]:.2f} m inside"
+    if not reason and worst_offset > half_width:
+        k = int(np.argmax(offsets))
+        reason = f"off the road at t = {t[k]:.2f} s: corner {worst_offset:.2f} m from the path (half width {half_width:.2f} m)"
+    return PlanCheck(not reason, reason, clearance, worst_offset)
