@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from identification.fit import boundary_share_inside, fit_envelope, hull_radius, region_radius
+from identification.fit import (
+    UNIT,
+    boundary_share_inside,
+    fit_envelope,
+    hull_radius,
+    region_radius,
+)
 from identification.sampling import IdentificationConfig, hold_time_study, sample_accelerations
 from nearlimit.envelope import (
     MARGIN_NAMES,
@@ -82,7 +88,54 @@ def test_shipped_envelope_loads_and_matches_its_metadata():
     assert env.mu_ref == 1.0 and meta["mu"] == 1.0
     assert meta["samples"] == meta["samples_per_speed"] * len(meta["speeds"])
     assert meta["seed"] == 0 and "BMW 320i" in meta["vehicle"]
-    assert all(row["boundary_inside"] >= 0.99 for row in meta["fit_per_speed"])
+
+
+# Fresh samples of the plant for the shipped envelope, drawn with another seed than its
+# identification's (0) at speeds halfway between its grid speeds (5, 10, ... 40 m/s), where
+# a_min(v0) and a_max(v0) are the fit's interpolating polynomials, not its per-speed cuts.
+FRESH = IdentificationConfig(speeds=(12.5, 22.5, 32.5), samples_per_speed=400, chunk=400, seed=1)
+# The share of the envelope's area that must lie inside the fresh samples' convex hull.
+# 400 uniform samples reach the plant's set less far than the 2500 per speed the envelope
+# was fitted to, mostly in the combined braking-and-cornering directions: measured at these
+# speeds for seeds 1-6 and 11-16, 0.0-4.1 % of the envelope's area lies outside the fresh
+# hull (so the 5 % allowed), and 7.0-15.9 % of the envelope 10 % larger does.
+AREA_INSIDE = 0.95
+
+
+def _region_radius(envelope: AccelerationEnvelope, speed: float) -> np.ndarray:
+    """Distance from the origin to the envelope's boundary along the 720 directions of
+    identification.fit, by bisection on the planners' own constraints (margins >= 0): the
+    region is convex and holds the origin, so along each ray it is one segment from 0."""
+    lo, hi = np.zeros(len(UNIT)), np.full(len(UNIT), 50.0)
+    for _ in range(50):
+        mid = (lo + hi) / 2
+        inside = np.all(envelope.margins(mid[:, None] * UNIT, speed) >= 0, axis=1)
+        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
+    return lo
+
+
+def _area_share_inside(region: np.ndarray, hull: np.ndarray) -> float:
+    """Share of the region's area inside the hull: both are star-shaped about the origin, so
+    their intersection has radius min(region, hull) along each direction."""
+    return float(np.sum(np.minimum(region, hull) ** 2) / np.sum(region**2))
+
+
+def test_shipped_envelope_lies_inside_fresh_samples_of_the_plant():
+    """The inner-approximation property on samples the envelope was not fitted to; the
+    envelope 10 % larger (everything force-like times 1.1: the shipped one at mu = 1.1)
+    must fail the same check at every speed, or the check would have no power. (A single
+    constraint 10 % too large, beta alone say, is about what 400 samples fall short by: the
+    check does not resolve it at every speed.)"""
+    samples = sample_accelerations(FRESH, workers=1)
+    env, larger = identified_envelope(), identified_envelope().scaled(1.1)
+    for speed in FRESH.speeds:
+        m = samples.at_speed(speed)
+        assert m.sum() == FRESH.samples_per_speed
+        hull = hull_radius(np.column_stack([samples.ax[m], samples.ay[m]]))
+        region, larger_region = _region_radius(env, speed), _region_radius(larger, speed)
+        assert larger_region == pytest.approx(1.1 * region, rel=1e-9)  # 10 % in every direction
+        assert _area_share_inside(region, hull) >= AREA_INSIDE, speed
+        assert _area_share_inside(larger_region, hull) < AREA_INSIDE, speed
 
 
 @pytest.fixture(scope="module")
