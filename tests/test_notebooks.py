@@ -8,6 +8,7 @@ from nbclient import NotebookClient
 
 from experiments.comparison import compare_planners
 from experiments.scenario import load_scenario
+from experiments.tables import summary_table
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 SHORT = """
@@ -25,48 +26,40 @@ kind = "straight"
 length = 20.0
 """
 PLANNERS = ["nlp", "scp"]
-
-# experiments.tables.summary_table's fixed-width columns: (header, width, decimals of the
-# printed value; None for text and integers). "med ms" and "p95 ms" are solve wall times,
-# which differ from run to run: they are the only columns not compared.
-COLUMNS = [
-    ("planner", 20, None), ("end", 10, None), ("lap s", 8, 1), ("/QSS", 7, 2),
-    ("mean v", 8, 2), ("lat RMS", 9, 3), ("lat max", 9, 3), ("clear m", 9, 2),
-    ("coll", 6, None), ("fail", 6, None), ("med ms", 8, 2), ("p95 ms", 8, 2),
-    ("slip deg", 9, 1),
-]  # fmt: skip
-WALL_TIME_COLUMNS = {"med ms", "p95 ms"}
-
-
-def _cells(line: str) -> dict[str, str]:
-    cells, start = {}, 0
-    for name, width, _ in COLUMNS:
-        cells[name] = line[start : start + width].strip()
-        start += width
-    assert start == len(line), f"unexpected table line {line!r}"
-    return cells
+# Columns of experiments.tables.summary_table holding solve wall times, which differ from
+# run to run: the only ones not compared.
+WALL_TIME_COLUMNS = ("med ms", "p95 ms")
+# Columns read back by name: (header, RunSummary field, decimals printed).
+NAMED_COLUMNS = [
+    ("lap s", "sim_time_s", 1),
+    ("/QSS", "lap_time_ratio_to_qss", 2),
+    ("mean v", "mean_speed_mps", 2),
+    ("lat RMS", "lateral_error_rms_m", 3),
+    ("lat max", "lateral_error_max_m", 3),
+    ("slip deg", "max_sideslip_deg", 1),
+]
 
 
-def _expected(summary) -> dict:
-    return {
-        "planner": summary.planner,
-        "end": summary.end_reason,
-        "lap s": summary.sim_time_s,
-        "/QSS": summary.lap_time_ratio_to_qss,
-        "mean v": summary.mean_speed_mps,
-        "lat RMS": summary.lateral_error_rms_m,
-        "lat max": summary.lateral_error_max_m,
-        "clear m": summary.min_obstacle_clearance_m,
-        "coll": summary.collisions,
-        "fail": summary.plan_failures,
-        "slip deg": summary.max_sideslip_deg,
-    }
+def _span(header: str, name: str) -> slice:
+    """Characters of a right-aligned column: from the end of the header word before it to
+    the end of its name."""
+    end = header.index(name) + len(name)
+    return slice(len(header[: header.index(name)].rstrip()), end)
+
+
+def _masked(line: str, header: str) -> str:
+    for name in WALL_TIME_COLUMNS:
+        span = _span(header, name)
+        line = line[: span.start] + "#" * (span.stop - span.start) + line[span.stop :]
+    return line
 
 
 def test_compare_planners_notebook_prints_what_a_direct_run_gives(tmp_path, monkeypatch):
     """The notebook's printed table against compare_planners run here on the same scenario
-    (the closed loop is deterministic: the simulation pauses during each solve): every
-    column but the solve wall times, each to the precision it is printed with."""
+    (the closed loop is deterministic: the simulation pauses during each solve): the same
+    text in every column but the solve wall times, and the lap time, lap / QSS, mean speed,
+    lateral error and sideslip read back from it equal to the direct run's summaries to the
+    precision they are printed with."""
     scenario = tmp_path / "short.toml"
     scenario.write_text(SHORT)
     monkeypatch.setenv("NEARLIMIT_SCENARIO", str(scenario))
@@ -86,24 +79,20 @@ def test_compare_planners_notebook_prints_what_a_direct_run_gives(tmp_path, monk
         for o in cell.outputs
     )
     lines = outputs.splitlines()
-    header = next(i for i, line in enumerate(lines) if line.startswith("planner"))
-    assert list(_cells(lines[header]).values()) == [name for name, _, _ in COLUMNS]
-    printed = [_cells(line) for line in lines[header + 1 : header + 1 + len(PLANNERS)]]
+    first = next(i for i, line in enumerate(lines) if line.startswith("planner"))
+    header, printed = lines[first], lines[first + 1 : first + 1 + len(PLANNERS)]
 
     direct = compare_planners(load_scenario(scenario), PLANNERS)
-    assert [row["planner"] for row in printed] == PLANNERS
+    expected_header, *expected = summary_table(direct.summaries).splitlines()
+    assert header == expected_header
+    assert [row.split()[0] for row in printed] == PLANNERS
+    for row, expected_row in zip(printed, expected, strict=True):
+        assert _masked(row, header) == _masked(expected_row, header)
     for row, summary in zip(printed, direct.summaries, strict=True):
-        assert summary.end_reason == "finished"
-        for name, _, decimals in COLUMNS:
-            if name in WALL_TIME_COLUMNS:
-                continue
-            value = _expected(summary)[name]
-            if value is None:
-                assert row[name] == "-", name
-            elif decimals is None:
-                assert row[name] == str(value), name
-            else:
-                # the printed value is the direct one rounded: within half its last digit
-                tolerance = 0.5 * 10.0**-decimals + 1e-9
-                assert float(row[name]) == pytest.approx(value, abs=tolerance), name
+        assert summary.end_reason == "finished" and row.split()[1] == "finished"
+        for name, field, decimals in NAMED_COLUMNS:
+            value = float(row[_span(header, name)])
+            # the printed value is the direct one rounded: within half its last digit
+            tolerance = 0.5 * 10.0**-decimals + 1e-9
+            assert value == pytest.approx(getattr(summary, field), abs=tolerance), name
     assert (tmp_path / "out" / "speed.png").exists() and (tmp_path / "out" / "nlp.rrd").exists()
