@@ -187,21 +187,25 @@ def test_short_closed_loop_finishes_with_every_summary_field(
     assert (out / "trace.csv").exists() and (out / "trajectories.png").exists()
 
 
-# README "Closed loop", `nearlimit compare paper-lap` and `compare paper-obstacles` (the
-# ablation table's last rows give the lap ratios to three digits).
+# README "Closed loop", `nearlimit compare paper-lap` (the ablation table's last rows give
+# the lap ratios to three digits; the safety guard changes nothing on the clear lap).
 README_PAPER_LAP = {
     "nlp": {"lap_s": 35.9, "lap_ratio": 1.056, "rms": 0.069, "max_error": 0.263},
     "qss-tracker": {"lap_s": 35.7, "lap_ratio": 1.050, "rms": 0.035, "max_error": 0.091},
 }
 README_QSS_LAP_S = 34.0
 README_NLP_OVER_QSS_TRACKER = 1.006
-README_PAPER_OBSTACLES_NLP = {
-    "lap_s": 43.0,
-    "lap_ratio": 1.27,
-    "mean_speed": 13.15,
-    "rms": 1.279,
-    "max_error": 3.405,
-    "clearance": 0.32,
+# paper-obstacles, nlp, with the safety guard (the default): docs/design.md pitfall 22's
+# measurement. (The README's paper-obstacles table, 43.0 s, 0.32 m, 13.15 m/s, predates the
+# guard: --no-safety-guard still gives it.) Its lateral error is not documented: the
+# figures here are this run's, measured when the test was written.
+DESIGN_PAPER_OBSTACLES_NLP = {
+    "lap_s": 47.4,
+    "lap_ratio": 1.39,
+    "mean_speed": 11.86,
+    "clearance": 0.91,
+    "rms": 1.001,  # measured
+    "max_error": 3.107,  # measured
 }
 LAP_S_ABS = 0.1  # s: the README's lap times are printed to 0.1 s
 
@@ -237,17 +241,19 @@ def test_paper_lap_nlp_laps_within_the_readme_share_of_the_baseline(paper_lap_ru
     assert ratio == pytest.approx(README_NLP_OVER_QSS_TRACKER, abs=0.002)  # 0.07 s in 35.7 s
 
 
-def test_paper_obstacles_nlp_reproduces_the_readme_row():
-    """README `nearlimit compare paper-obstacles`, nlp: no collision, 0.32 m clearance (a
-    clearance halved, 0.16 m, fails: tolerance 0.1 m), the lap and the swerves' lateral error."""
+def test_paper_obstacles_nlp_reproduces_the_documented_run():
+    """paper-obstacles with nlp and the safety guard: no collision, no unsafe plan driven,
+    the footprint on the road, 0.91 m clearance (a clearance halved fails: tolerance 0.1 m),
+    the lap and mean speed as documented, and the swerves' lateral error."""
     from experiments.comparison import run_planner
 
     scenario = load_scenario("paper-obstacles")
     qss = qss_profile(scenario.path, ENV.scaled(scenario.mu), scenario.start_speed)
     _, summary = run_planner(scenario, "nlp")
-    expected = README_PAPER_OBSTACLES_NLP
+    expected = DESIGN_PAPER_OBSTACLES_NLP
     assert summary.end_reason == "finished"
-    assert summary.collisions == 0
+    assert summary.collisions == 0 and summary.unsafe_plans_driven == 0
+    assert summary.road_departures == 0
     assert summary.min_obstacle_clearance_m == pytest.approx(expected["clearance"], abs=0.1)
     assert summary.sim_time_s == pytest.approx(expected["lap_s"], abs=LAP_S_ABS)
     assert summary.sim_time_s / qss.lap_time == pytest.approx(expected["lap_ratio"], abs=0.01)
