@@ -207,7 +207,15 @@ def run_closed_loop(
                     resets += 1
             placed = static + tuple(place_obstacle(o, path, margins, time=t) for o in moving)
             request = prepare_request(
-                start, path, envelope, mu, placed, time=t, s_hint=s, config=config.horizon
+                start,
+                path,
+                envelope,
+                mu,
+                placed,
+                time=t,
+                s_hint=s,
+                config=config.horizon,
+                road_half_width=half_width,
             )
             solve_start = wallclock.perf_counter()
             plan = planner.plan(request)

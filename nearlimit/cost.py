@@ -17,8 +17,10 @@ class MpcWeights:
     y: float = 10.0  # w_Y
     obstacle: float = 1e4  # w_o (the paper: 100)
     control: float = 1e-4  # ours: sum |u|^2 regularization (0 for the paper's exact cost)
+    road: float = 1e4  # ours: w_r on the road-corridor slack (nearlimit.corridor); the paper
+    # has no road edges (0)
 
     @classmethod
     def paper(cls) -> MpcWeights:
         """The paper's weights exactly (section V), without our control regularization."""
-        return cls(obstacle=100.0, control=0.0)
+        return cls(obstacle=100.0, control=0.0, road=0.0)

@@ -105,6 +105,59 @@ def braking_plan(
     )
 
 
+GRIP_BRAKING_FLOOR = 0.2  # share of |a_min(v)| kept when a curve asks for all the grip
+
+
+def grip_braking(request: PlanRequest, substeps: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """The hardest braking the friction ellipse leaves along the reference: arc lengths
+    sigma (K+1,) m and speeds (K+1,) m/s at the request's stages.
+
+    At speed v where the path's lateral limit is v_lat = sqrt(a_lat / |kappa|) (the request's
+    speed-limit samples), cornering takes the share (v / v_lat)^2 of the lateral semi-axis,
+    and braking may use alpha sqrt(1 - share^2) of the envelope, at most |a_min(v)|: braking
+    harder in a curve would take the grip the car needs to stay on it (the friction ellipse
+    of paper eq. (11e)). Where the curve asks for all of it, ``GRIP_BRAKING_FLOOR`` |a_min|
+    is kept so that the car still slows down."""
+    env, dt = request.envelope, request.step / substeps
+    sigma, v = 0.0, max(request.v0, 0.0)
+    sigmas, speeds = [sigma], [v]
+    for _ in range(request.steps):
+        for _ in range(substeps):
+            limit = float(np.interp(sigma, request.speed_limit_sigma, request.speed_limit))
+            share = min((v / max(limit, 1e-6)) ** 2, 1.0)
+            full = abs(float(env.a_min(v)))
+            decel = max(min(env.alpha * np.sqrt(1.0 - share**2), full), GRIP_BRAKING_FLOOR * full)
+            v_next = max(v - decel * dt, 0.0)
+            sigma += 0.5 * (v + v_next) * dt
+            v = v_next
+        sigmas.append(sigma)
+        speeds.append(v)
+    return np.array(sigmas), np.array(speeds)
+
+
+def grip_braking_plan(request: PlanRequest, model: str, status: str, message: str) -> Plan:
+    """A plan that brakes as :func:`grip_braking` along the reference fit."""
+    sigma, speed = grip_braking(request)
+    px, py = request.reference(sigma)
+    heading = np.unwrap(np.arctan2(request.ref_y(sigma, 1), request.ref_x(sigma, 1)))
+    return Plan(
+        t=request.time + request.step * np.arange(request.steps + 1),
+        xy=np.column_stack([px, py]),
+        heading=heading,
+        speed=speed,
+        accel=np.diff(speed) / request.step,
+        sigma=sigma,
+        states=np.zeros((request.steps + 1, 0)),
+        controls=np.zeros((request.steps, 0)),
+        model=model,
+        success=False,
+        status=status,
+        fallback=True,
+        message=message,
+        s0=request.s0,
+    )
+
+
 def fallback_plan(
     previous: Plan | None,
     request: PlanRequest,

@@ -5,15 +5,22 @@ densely (:func:`nearlimit.plan_check.check_plan`: footprint against every obstac
 predicted position, corners within the road's half width). A plan that fails is rejected and
 other starts are tried, each from the planner's state before the first solve:
 
-1. the obstacle-free guess: plan once on a clear road, then again with the obstacles from
+1. a cold start: the planner's own first guess (coasting from the current state), without
+   the warm start; a warm start shifted from the previous plan can lead the real-time SQP
+   far from the optimum the cold start finds (measured on paper-obstacles: cost 36 000, the
+   plan 1.4 m into the first obstacle and 0.6 m off the road, where the cold start's cost
+   was 400 and its plan safe);
+2. the obstacle-free guess: plan once on a clear road, then again with the obstacles from
    there (the stall escape's second start);
-2. the other passing side of the nearest obstacle (its parabola mirrored);
-3. a braking guess: the same request with its speed targets lowered to a stop.
+3. the other passing side of the nearest obstacle (its parabola mirrored);
+4. a braking guess: the same request with its speed targets lowered to a stop.
 
 The cheapest plan that passes is returned and the planner is left warm from it. When none
-passes, the guard returns an **emergency plan**: the hardest braking the envelope allows at
-the current speed, along the last plan that passed (its path, re-timed), or along the
-reference when there is none; flagged ``emergency=True``. Every rejected plan and its reason
+passes, the guard returns an **emergency plan**: the hardest braking the friction ellipse
+leaves with the path's curvature (:func:`nearlimit.fallback.grip_braking`: braking at
+|a_min| in a curve took the grip the car needed to stay on it, and it ran off the road), along
+the last plan that passed (its path, re-timed), or along the reference when there is none;
+flagged ``emergency=True``. Every rejected plan and its reason
 travel with the returned plan (``Plan.rejected``), for the run summary and Rerun.
 """
 
@@ -26,7 +33,7 @@ import numpy as np
 
 from nearlimit.car import CarGeometry
 from nearlimit.escape import without_obstacles
-from nearlimit.fallback import braking_plan
+from nearlimit.fallback import grip_braking_plan
 from nearlimit.obstacles import moved
 from nearlimit.path import ReferencePath
 from nearlimit.plan_check import PlanCheck, check_plan
@@ -104,6 +111,8 @@ class SafetyGuard:
     def _alternatives(self, request: PlanRequest):
         """(name, plan) of each other start, every one from the state before the first solve."""
         start = self.planner.snapshot()
+        self.planner.reset()
+        yield "cold start", self.planner.plan(request)
         if request.obstacles:
             self.planner.restore(start)
             self.planner.plan(without_obstacles(request))
@@ -148,9 +157,8 @@ class SafetyGuard:
     def emergency_plan(self, request: PlanRequest) -> Plan:
         """Hardest braking (module docstring), positions along the last safe plan or the
         reference."""
-        deceleration = abs(float(request.a_min))
-        reference = braking_plan(
-            request, deceleration, "emergency", status="emergency", message="no plan passed the check"
+        reference = grip_braking_plan(
+            request, "emergency", status="emergency", message="no plan passed the check"
         )
         plan = replace(reference, emergency=True)
         if self._last_safe is None:

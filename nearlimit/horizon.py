@@ -38,6 +38,7 @@ from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
 from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline
+from nearlimit.swerve import SWERVE_SHARE, swerve_parabola
 from numerics.constants import GRAVITY
 
 _KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(beta / 1e-6))
@@ -134,12 +135,14 @@ def prepare_request(
     time: float = 0.0,
     s_hint: float | None = None,
     config: HorizonConfig = HorizonConfig(),
+    road_half_width: float = float("inf"),
 ) -> PlanRequest:
     """Algorithm 1, lines 1-8, for a double-integrator state (6,) [X, Y, psi, v_x, v_y, v_psi].
 
     ``envelope`` is the envelope at its own mu_ref; it is scaled to ``mu`` here. ``s_hint``
     (m) keeps the closest-point search on the right branch of a path that comes back near
-    itself (pass the previous s0). Raises ValueError naming the problem for a non-finite
+    itself (pass the previous s0). ``road_half_width`` (m) is the road's drivable half width
+    (the planners' corridor, :mod:`nearlimit.corridor`; infinite: no edges). Raises ValueError naming the problem for a non-finite
     state or a non-positive mu.
     """
     x = np.asarray(state, dtype=float)
@@ -203,9 +206,12 @@ def prepare_request(
         v_max=v_max,
         mu=float(mu),
         envelope=env,
-        obstacles=tuple(o.parabola for o in relevant),
+        obstacles=tuple(
+            swerve_parabola(o.parabola, v0, SWERVE_SHARE, env.beta) for o in relevant
+        ),
         obstacle_sigma=tuple(float(o.s - s0) for o in relevant),
         obstacle_circles=tuple(o.obstacle for o in relevant),
+        road_half_width=float(road_half_width),
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
     )
@@ -229,8 +235,8 @@ def stage_speed_bounds(
 ) -> np.ndarray:
     """Per-stage speed targets (K,) for the states k = 1..K, m/s (beyond the paper, pitfall 4).
 
-    Without ``sigma``, or when the request holds obstacles, every stage gets the paper's
-    single v_max. With the predicted arc lengths sigma (K+1,) on a clear road, stage k gets
+    Without ``sigma`` every stage gets the paper's single v_max. With the predicted arc
+    lengths sigma (K+1,), stage k gets
     the quasi-steady-state speed at sigma_k (:func:`nearlimit.qss.limited_speeds` over the
     request's speed-limit samples): the lateral limit ``speed_factor`` sqrt(a_lat / |kappa|),
     accelerating with what the friction ellipse leaves, braking at ``braking_share`` of
@@ -241,11 +247,13 @@ def stage_speed_bounds(
     ``profile`` is :func:`stage_speed_profile` of the request when the caller has it already
     (planner_convex evaluates the bounds at every iteration).
 
-    Why not near obstacles (measured, README "Ablation"): the bounds know the path's
-    curvature, not the swerve's; a car that reaches an obstacle at the path's limit speed
-    has no grip left to swerve, and on paper-obstacles it left the road after the first one.
+    Near obstacles the targets are the same; what the swerve needs enters through the
+    obstacles' parabolas, opened to the car's speed (:func:`nearlimit.swerve.swerve_parabola`).
+    Capping the targets by eq. (1) of :mod:`nearlimit.swerve` as well was measured and
+    left out: the car slowed for every obstacle it had not yet moved aside for, the narrower
+    parabolas of the lower speeds delayed the move, and 5 of 7 runs stalled (docs/design.md).
     """
-    if sigma is None or request.obstacles:
+    if sigma is None:
         return np.full(request.steps, request.v_max)
     if profile is None:
         profile = stage_speed_profile(request, braking_share, speed_factor)

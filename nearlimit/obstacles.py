@@ -107,6 +107,7 @@ class Parabola:
     side: int  # +1: pass on the left of the path, -1: on the right
     vertex_offset: float  # m, eta_v
     width_coefficient: float  # 1/m, a
+    half_length: float = 0.0  # m, L_x: half length of the grown shape along the axis
 
     def __call__(self, x, y):
         """p(X, Y); works on floats, numpy arrays and CasADi symbols (plain arithmetic)."""
@@ -154,12 +155,22 @@ def bounding_parabola(
     eta_v = half_y + margins.vertex_clearance
     a = margins.vertex_clearance / half_x**2
     return _parabola(
-        (float(centre[0]), float(centre[1])), float(axis_heading), side, float(eta_v), float(a)
+        (float(centre[0]), float(centre[1])),
+        float(axis_heading),
+        side,
+        float(eta_v),
+        float(a),
+        float(half_x),
     )
 
 
 def _parabola(
-    centre: tuple[float, float], axis_heading: float, side: int, eta_v: float, a: float
+    centre: tuple[float, float],
+    axis_heading: float,
+    side: int,
+    eta_v: float,
+    a: float,
+    half_length: float = 0.0,
 ) -> Parabola:
     ox, oy = centre
     tx, ty = np.cos(axis_heading), np.sin(axis_heading)
@@ -172,7 +183,7 @@ def _parabola(
     c1 = lin_x - 2 * q_xx * ox - q_xy * oy
     c2 = lin_y - 2 * q_yy * oy - q_xy * ox
     coefficients = tuple(float(v) for v in (c0, c1, c2, q_xx, q_xy, q_yy))
-    return Parabola(coefficients, centre, axis_heading, side, eta_v, a)
+    return Parabola(coefficients, centre, axis_heading, side, eta_v, a, half_length)
 
 
 def turned(parabola: Parabola, axis_heading: float) -> Parabola:
@@ -189,6 +200,20 @@ def turned(parabola: Parabola, axis_heading: float) -> Parabola:
         parabola.side,
         parabola.vertex_offset,
         parabola.width_coefficient,
+        parabola.half_length,
+    )
+
+
+def widened(parabola: Parabola, width_coefficient: float) -> Parabola:
+    """The same parabola, no narrower than ``width_coefficient`` (1/m): a smaller ``a``
+    opens it wider, so it still holds the grown shape (module docstring)."""
+    return _parabola(
+        parabola.centre,
+        parabola.axis_heading,
+        parabola.side,
+        parabola.vertex_offset,
+        min(parabola.width_coefficient, float(width_coefficient)),
+        parabola.half_length,
     )
 
 
@@ -249,6 +274,7 @@ def moved(parabola: Parabola, centre, axis_heading: float, side: int | None = No
         parabola.side if side is None else side,
         parabola.vertex_offset,
         parabola.width_coefficient,
+        parabola.half_length,
     )
 
 

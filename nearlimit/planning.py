@@ -58,6 +58,7 @@ class PlanRequest:
     speed_limit_sigma: np.ndarray  # (m,) m, relative arc lengths of the speed-limit samples
     speed_limit: np.ndarray  # (m,) m/s, sqrt(a_lat / |kappa(s)|) of the path (beyond the paper)
     obstacle_sigma: tuple[float, ...] = ()  # m, each obstacle's arc length relative to s0
+    road_half_width: float = float("inf")  # m, drivable half width either side of the path
     obstacle_circles: tuple[CircleObstacle, ...] = ()  # the obstacles behind ``obstacles``
     # (same order), with their motion: centre_at(t) predicts each at any absolute time t, s
 

@@ -43,10 +43,24 @@ def stage_obstacle_sigma(request: PlanRequest, slots: int) -> np.ndarray:
     return sigma
 
 
+def obstacle_windows(request: PlanRequest, slots: int, window: float) -> np.ndarray:
+    """(slots,) m: how far along the path each obstacle is seen, at least ``window``: as far
+    as its parabola asks anything of the car (where its boundary crosses the obstacle's
+    centre line, plus the grown shape's half length), so a wide parabola (a fast car's, see
+    :func:`nearlimit.swerve.swerve_parabola`) is seen from where the swerve must start."""
+    reach = [
+        np.sqrt(p.vertex_offset / max(p.width_coefficient, 1e-9)) + p.half_length
+        for p in request.obstacles[:slots]
+    ]
+    return np.maximum(window, np.array(reach + [0.0] * (slots - len(reach))))
+
+
 def obstacle_mask(request: PlanRequest, sigma: np.ndarray, slots: int, window: float) -> np.ndarray:
     """(K, slots): 1 where the predicted sigma of state k + 1 (sigma is (K+1,), m) is within
-    ``window`` m of obstacle j's sigma at that time, else 0 (and 0 for unused slots)."""
-    return (np.abs(sigma[1:, None] - stage_obstacle_sigma(request, slots)) <= window).astype(float)
+    the obstacle's window (:func:`obstacle_windows`) of obstacle j's sigma at that time, else
+    0 (and 0 for unused slots)."""
+    distance = np.abs(sigma[1:, None] - stage_obstacle_sigma(request, slots))
+    return (distance <= obstacle_windows(request, slots, window)[None, :]).astype(float)
 
 
 def stage_parabolas(

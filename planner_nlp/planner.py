@@ -25,6 +25,7 @@ from nearlimit.horizon import HorizonConfig, stage_speed_bounds
 from nearlimit.models import DIU, KB, KBU
 from nearlimit.planning import DI, Plan, PlanRequest
 from planner_nlp.problem import (
+    ROAD_ROWS,
     SLACKS,
     Model,
     build_problem,
@@ -76,6 +77,7 @@ class NlpSettings:
     # guess's speeds or the stage targets, the lower (beyond the paper: without it the bicycle
     # plans swerves the car cannot drive)
     car: CarGeometry = field(default_factory=CarGeometry)  # the bicycle's l_f, l_r, steering limit
+    road_margin: float = 0.3  # m, the CoG corridor keeps this beyond the car's half width
     fallback_deceleration: float = 6.0  # m/s^2, braking plan when nothing else is left
     weights: MpcWeights = field(default_factory=MpcWeights)
 
@@ -214,14 +216,22 @@ class NlpPlanner:
         return self.layout.join_w(controls, self._slacks_for(controls, params))
 
     def _slacks_for(self, controls: np.ndarray, params: np.ndarray) -> np.ndarray:
-        """The smallest obstacle slacks that satisfy eq. (14d) for these controls, (K, 1):
-        the obstacle rows of g at zero slack are -mask p_o, per stage and slot."""
+        """The smallest slacks that satisfy eq. (14d) and the road corridor for these
+        controls, (K, 2): at zero slack the obstacle rows of g are -mask p_o (per stage and
+        slot) and the road rows minus the corridor's excess."""
         layout = self.layout
         g = np.asarray(
             self._g(layout.join_w(controls, np.zeros((layout.steps, len(SLACKS)))), params)
         ).ravel()
-        rows = g[layout.steps * layout.n_env :].reshape(layout.steps, layout.slots)
-        return np.maximum(np.max(-rows, axis=1, initial=0.0), 0.0)[:, None]
+        start = layout.steps * layout.n_env
+        obstacle = g[start : start + layout.steps * layout.slots].reshape(layout.steps, layout.slots)
+        road = g[start + layout.steps * layout.slots :].reshape(layout.steps, ROAD_ROWS)
+        return np.column_stack(
+            [
+                np.maximum(np.max(-obstacle, axis=1, initial=0.0), 0.0),
+                np.maximum(np.max(-road, axis=1, initial=0.0), 0.0),
+            ]
+        )
 
     def _shifted_guess(self, request: PlanRequest) -> dict | None:
         """The previous solution shifted to the new request's time (primal and dual)."""
@@ -264,14 +274,15 @@ class NlpPlanner:
         guess = shifted or {"x0": self._rollout_guess(request, params)}
         v_max = stage_speed_bounds(request, None)
         steer_bound = self.model == "kinematic-bicycle" and self.settings.lateral_steer_bound
+        road = bool(np.isfinite(request.road_half_width))
         # The guess's states depend on x0 and its controls only, not on the obstacle or speed
         # parameters packed below (the rollout guess is rebuilt with zero controls again).
         guess_states = (
             np.asarray(self._trajectory(guess["x0"], params))
-            if request.obstacles or self.settings.stage_speed_bounds or steer_bound
+            if request.obstacles or self.settings.stage_speed_bounds or steer_bound or road
             else None
         )
-        if request.obstacles or self.settings.stage_speed_bounds:
+        if request.obstacles or self.settings.stage_speed_bounds or road:
             sigma = guess_states[:, DI.S if self.model == "double-integrator" else KB.S]
             v_max = stage_speed_bounds(
                 request,
@@ -286,6 +297,8 @@ class NlpPlanner:
                 sigma,
                 self.settings.obstacle_window,
                 v_max,
+                self.settings.car.half_width + self.settings.road_margin,
+                guess_states[:, :2],
             )
             if shifted is None:
                 guess = {"x0": self._rollout_guess(request, params)}

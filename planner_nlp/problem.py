@@ -7,7 +7,9 @@ dynamics hold exactly by construction. This is the condensed form ACADO solves (
 paper's setup): 3 variables per stage instead of 10. Constraints per stage (blocks): the
 envelope on u_k (eqs. 11d-11g: ellipse and polygon as inequalities, the a_min/a_max and
 steering bounds as variable bounds); O_tol_k >= p_o(X_{k+1}, Y_{k+1}) for every obstacle
-slot, with O_tol >= 0 (the soft collision constraint, eq. 14d).
+slot, with O_tol >= 0 (the soft collision constraint, eq. 14d); beyond the paper, the road
+corridor's two half-planes |n_k . p_{k+1} - c_k| - w_k <= R_tol_k, R_tol >= 0
+(:mod:`nearlimit.corridor`), with the road slack charged w_r R_tol^2.
 
 The slacks v_tol, X_tol, Y_tol of eqs. (14a)-(14c) are eliminated: each enters the cost
 squared and is bounded below by an absolute value only, so at the optimum
@@ -34,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from nearlimit.car import CarGeometry
+from nearlimit.corridor import road_corridor
 from nearlimit.cost import MpcWeights
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.models import DIU, KB, double_integrator, kinematic_bicycle
@@ -42,7 +45,8 @@ from nearlimit.stage_obstacles import stage_parabolas
 from numerics.symbolic import casadi_numpy
 
 Model = Literal["double-integrator", "kinematic-bicycle"]
-SLACKS = ("O_tol",)
+SLACKS = ("O_tol", "R_tol")  # obstacle slack (eq. 14d), road-corridor slack (ours)
+ROAD_ROWS = 2  # corridor half-planes per stage (nearlimit.corridor)
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,7 @@ class Layout:
     @property
     def g_blocks(self) -> tuple[tuple[str, int], ...]:
         """(name, rows per stage) of the constraint blocks, in order."""
-        return (("envelope", self.n_env), ("obstacles", self.slots))
+        return (("envelope", self.n_env), ("obstacles", self.slots), ("road", ROAD_ROWS))
 
 
 def piecewise_eval(sigma, knots, coeffs):
@@ -127,12 +131,13 @@ def build_problem(
     p_cy = ca.SX.sym("cy", pieces * (order + 1))
     p_obs = ca.SX.sym("obs", steps * slots * 6)  # one parabola per stage and slot
     p_mask = ca.SX.sym("mask", steps * slots)  # 1 where stage k sees obstacle slot j
-    params = ca.vertcat(p_x0, p_vmax, p_env, p_knots, p_cx, p_cy, p_obs, p_mask)
+    p_road = ca.SX.sym("road", steps * 4)  # per stage: normal (2), lower, upper (corridor)
+    params = ca.vertcat(p_x0, p_vmax, p_env, p_knots, p_cx, p_cy, p_obs, p_mask, p_road)
     cx = ca.reshape(p_cx, order + 1, pieces).T
     cy = ca.reshape(p_cy, order + 1, pieces).T
 
-    g_env, g_obs = [], []
-    residuals = {"speed": [], "x": [], "y": [], "obstacle": [], "control": []}
+    g_env, g_obs, g_road = [], [], []
+    residuals = {"speed": [], "x": [], "y": [], "obstacle": [], "road": [], "control": []}
     states = [p_x0]
     for k in range(steps):
         xk, uk = states[k], U[k, :].T
@@ -166,16 +171,21 @@ def build_problem(
             value = c[0] + c[1] * px + c[2] * py + c[3] * px * px + c[4] * px * py + c[5] * py * py
             obstacle_rows.append(o_tol - p_mask[k * slots + j] * value)
         g_obs.append(ca.vertcat(*obstacle_rows) if obstacle_rows else ca.SX(0, 1))
+        r_tol = SL[k, 1]
+        nx_k, ny_k, lower, upper = (p_road[4 * k + i] for i in range(4))
+        across = nx_k * px + ny_k * py
+        g_road.append(ca.vertcat(r_tol - (across - upper), r_tol + (across - lower)))
         residuals["speed"].append(np.sqrt(weights.speed) * (p_vmax[k] - pv))
         residuals["x"].append(np.sqrt(weights.x) * (px - ref_x))
         residuals["y"].append(np.sqrt(weights.y) * (py - ref_y))
         residuals["obstacle"].append(np.sqrt(weights.obstacle) * o_tol)
+        residuals["road"].append(np.sqrt(weights.road) * r_tol)
         residuals["control"].append(np.sqrt(weights.control) * uk)
     # The cost is a sum of squares: the Gauss-Newton SQP (planner_nlp.sqp) uses the residuals.
     residual = ca.vertcat(*(ca.vertcat(*r) for r in residuals.values()))
     terms = {name: ca.sumsqr(ca.vertcat(*r)) for name, r in residuals.items()}
     cost = ca.sumsqr(residual)
-    g = ca.vertcat(*(ca.vertcat(*block) for block in (g_env, g_obs) if block))
+    g = ca.vertcat(*(ca.vertcat(*block) for block in (g_env, g_obs, g_road) if block))
     nlp = {"x": w, "p": params, "f": cost, "g": g}
     cost_terms = ca.Function(
         "cost_terms", [w, params], [terms[n] for n in terms], ["w", "p"], list(terms)
@@ -192,10 +202,14 @@ def pack_parameters(
     sigma: np.ndarray | None = None,
     window: float = np.inf,
     v_max: np.ndarray | None = None,
+    road_inset: float = 0.0,
+    positions: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int]:
     """The parameter vector for ``request``; also returns how many obstacles were dropped.
 
     ``v_max`` (K,) is the speed target of each stage (default: the request's single v_max).
+    The road corridor (:func:`nearlimit.corridor.road_corridor`, ``road_inset`` m inside the
+    road's edges) is linearized at ``sigma``, or at the request's s0 for every stage without it.
 
     ``sigma`` (K+1,) is the predicted arc length of each state (warm start or first guess):
     with it, stage k sees obstacle j only within ``window`` m of it (:func:`obstacle_mask`)
@@ -217,6 +231,9 @@ def pack_parameters(
     knots = request.ref_x.knots
     dropped = max(len(request.obstacles) - slots, 0)
     stage_obstacles, mask = stage_parabolas(request, sigma, slots, window)
+    stage_sigma = np.zeros(layout.steps) if sigma is None else np.asarray(sigma)[1:]
+    stage_xy = None if positions is None else np.asarray(positions)[1:]
+    normals, lower, upper = road_corridor(request, stage_sigma, road_inset, stage_xy)
     params = np.concatenate(
         [
             x0,
@@ -227,6 +244,7 @@ def pack_parameters(
             request.ref_y.coeffs.ravel(),
             stage_obstacles.ravel(),
             mask.ravel(),
+            np.column_stack([normals, lower, upper]).ravel(),
         ]
     )
     return params, dropped

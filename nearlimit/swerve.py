@@ -1,0 +1,48 @@
+"""Obstacle parabolas opened to the swerve the car can drive at its speed (beyond the paper).
+
+Moving sideways by ``d`` m with at most ``a`` m/s^2 of lateral acceleration, from no lateral
+speed to no lateral speed (full acceleration toward the passing side for half the time, full
+deceleration for the other half), takes t = 2 sqrt(d / a); at a constant forward speed v the
+car covers
+
+    L(d, v, a) = 2 v sqrt(d / a)                                             (1)
+
+metres of road meanwhile: the shortest distance in which the swerve fits. The paper's
+parabola p_o = eta_v - side eta - c xi^2 around an obstacle (:mod:`nearlimit.obstacles`) asks
+for the whole lateral move within xi = sqrt(eta_v / c) of the obstacle; with its fixed c (a
+0.5 m vertex clearance above the grown shape) that is 8-9 m, which at 15 m/s leaves 0.6 s
+for a 2.5 m move (28 m/s^2; the car has 8.2). The parabola drops by d within L of its vertex
+when c = a / (4 v^2); :func:`swerve_parabola` opens each obstacle's parabola at least that
+wide for the car's current speed, so the planner starts moving aside where the swerve must
+start. A wider parabola still holds the grown shape, so the collision guarantee stands.
+
+Measured on paper-obstacles and random seeds 1-3 and 4-6 moving (nlp, the safety guard on,
+the road corridor, braking within the friction ellipse for emergencies; docs/design.md):
+with the fixed parabolas 4 of 7 runs ended clean and two collided while tracking checked
+plans; with the opened ones 4 of 7 and none collided. Opening them further at low speed (to
+the speed the car would like to pass at) left 1 of 7 clean, and so did capping the speed
+targets by the speed at which eq. (1) fits before each obstacle: the car slowed for every
+obstacle it had not moved aside for yet, and the narrower parabolas of the lower speeds
+delayed the move further.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nearlimit.obstacles import Parabola, widened
+
+SWERVE_SHARE = 0.7  # share of the envelope's lateral limit beta a planned swerve may use
+
+
+def swerve_distance(displacement, speed, lateral_accel: float) -> np.ndarray:
+    """Eq. (1), m: the road a lateral move of ``displacement`` m (>= 0) takes at ``speed``
+    m/s with ``lateral_accel`` m/s^2 (arrays broadcast)."""
+    d = np.maximum(np.asarray(displacement, dtype=float), 0.0)
+    return 2.0 * np.asarray(speed, dtype=float) * np.sqrt(d / lateral_accel)
+
+
+def swerve_parabola(parabola: Parabola, speed: float, share: float, beta: float) -> Parabola:
+    """``parabola`` opened to c = a / (4 v^2) with a = ``share`` ``beta`` m/s^2 at ``speed``
+    v m/s (at least 1 m/s is assumed), or left as it is when it is wider already."""
+    return widened(parabola, share * beta / (4.0 * max(speed, 1.0) ** 2))
