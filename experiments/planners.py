@@ -52,7 +52,9 @@ def make_planner(
     if name == "scp":
         from planner_convex import ScpPlanner, ScpSettings
 
-        settings = ScpSettings(stage_speed_bounds=stage_speed_bounds)
+        settings = ScpSettings(
+            stage_speed_bounds=stage_speed_bounds, car=car or car_geometry(VehicleParams())
+        )
         planner = ScpPlanner(gamma=envelope.gamma, horizon=horizon, settings=settings, name=name)
     else:
         from planner_nlp import NlpPlanner, NlpSettings

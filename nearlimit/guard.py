@@ -41,6 +41,10 @@ from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
 
 logger = logging.getLogger(__name__)
 
+CHECK_MARGIN = 0.25  # m, the guard's plans keep this from obstacles and the road's edges: the
+# car tracks a swerve within about that (measured: with 0, 1 of 14 runs touched an obstacle
+# while driving only plans that had passed)
+
 
 def other_side(request: PlanRequest) -> PlanRequest | None:
     """The request with its nearest obstacle passed on the other side (None without one)."""
@@ -82,7 +86,7 @@ class SafetyGuard:
         path: ReferencePath,
         half_width: float,
         car: CarGeometry,
-        margin: float = 0.0,
+        margin: float = CHECK_MARGIN,
     ):
         self.planner = planner
         self.path = path

@@ -38,7 +38,7 @@ from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
 from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline
-from nearlimit.swerve import SWERVE_SHARE, swerve_parabola
+from nearlimit.swerve import SWERVE_SHARE, swerve_parabola, swerve_zones
 from numerics.constants import GRAVITY
 
 _KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(beta / 1e-6))
@@ -221,8 +221,12 @@ def stage_speed_profile(
     request: PlanRequest, braking_share: float = 0.65, speed_factor: float = 1.0
 ) -> np.ndarray:
     """The quasi-steady-state speeds (m,) m/s over the request's speed-limit samples that
-    :func:`stage_speed_bounds` interpolates (see there); computed once per request."""
-    limit = speed_factor * request.speed_limit
+    :func:`stage_speed_bounds` interpolates (see there); computed once per request. Where the
+    car may be swerving around an obstacle (:func:`nearlimit.swerve.swerve_zones`) the swerve
+    and the curve share the grip: the lateral limit there leaves the swerve its
+    ``SWERVE_SHARE`` of the envelope's lateral semi-axis, sqrt((1 - share) a_lat / |kappa|)."""
+    grip = np.where(swerve_zones(request, SWERVE_SHARE), np.sqrt(1.0 - SWERVE_SHARE), 1.0)
+    limit = speed_factor * grip * request.speed_limit
     return limited_speeds(request.speed_limit_sigma, limit, request.envelope, np.inf, braking_share)
 
 

@@ -5,7 +5,7 @@ its stages), the car's footprint rectangle (:class:`nearlimit.car.CarGeometry`, 
 the centre of gravity and turned to the plan's course angle) keeps ``margin`` m from every
 obstacle circle at that obstacle's predicted position at the same time
 (:meth:`~nearlimit.obstacles.CircleObstacle.centre_at`), and each of its corners stays within
-``half_width`` m of the reference path.
+``half_width`` - ``margin`` m of the reference path.
 
 The course angle is the direction of the planned motion (from the planned positions), not
 the planned heading: the double integrator's heading carries little physical meaning
@@ -102,8 +102,12 @@ def check_plan(
         if gaps[k] < clearance:
             clearance = float(gaps[k])
             if clearance < margin and not reason:
-                reason = f"obstacle {index} at t = {t[k]:.2f} s: footprint {-gaps[k]:.2f} m inside"
-    if not reason and worst_offset > half_width:
+                reason = (
+                    f"obstacle {index} at t = {t[k]:.2f} s: footprint {-gaps[k]:.2f} m inside"
+                    if gaps[k] < 0
+                    else f"obstacle {index} at t = {t[k]:.2f} s: {gaps[k]:.2f} m from the footprint, less than the margin {margin:.2f} m"
+                )
+    if not reason and worst_offset > half_width - margin:
         k = int(np.argmax(offsets))
-        reason = f"off the road at t = {t[k]:.2f} s: corner {worst_offset:.2f} m from the path (half width {half_width:.2f} m)"
+        reason = f"off the road at t = {t[k]:.2f} s: corner {worst_offset:.2f} m from the path (half width {half_width:.2f} m, margin {margin:.2f} m)"
     return PlanCheck(not reason, reason, clearance, worst_offset)

@@ -31,8 +31,10 @@ from __future__ import annotations
 import numpy as np
 
 from nearlimit.obstacles import Parabola, widened
+from nearlimit.planning import PlanRequest
+from nearlimit.stage_obstacles import stage_obstacle_sigma
 
-SWERVE_SHARE = 0.7  # share of the envelope's lateral limit beta a planned swerve may use
+SWERVE_SHARE = 0.5  # share of the envelope's lateral limit beta a planned swerve may use
 
 
 def swerve_distance(displacement, speed, lateral_accel: float) -> np.ndarray:
@@ -46,3 +48,22 @@ def swerve_parabola(parabola: Parabola, speed: float, share: float, beta: float)
     """``parabola`` opened to c = a / (4 v^2) with a = ``share`` ``beta`` m/s^2 at ``speed``
     v m/s (at least 1 m/s is assumed), or left as it is when it is wider already."""
     return widened(parabola, share * beta / (4.0 * max(speed, 1.0) ** 2))
+
+
+def swerve_zones(request: PlanRequest, share: float = SWERVE_SHARE) -> np.ndarray:
+    """(m,) bool over the request's speed-limit samples: True where the car may be swerving
+    around an obstacle: from the swerve's start (eq. (1) for the parabola's whole vertex offset
+    at the request's v_max, before the grown shape) to the obstacle's far side, at every
+    position the obstacle takes over the horizon (:func:`stage_obstacle_sigma`)."""
+    sigma = request.speed_limit_sigma
+    zones = np.zeros(len(sigma), dtype=bool)
+    if not request.obstacles:
+        return zones
+    lateral_accel = share * request.envelope.beta
+    moved = stage_obstacle_sigma(request, len(request.obstacles))
+    for j, parabola in enumerate(request.obstacles):
+        lead = float(swerve_distance(parabola.vertex_offset, request.v_max, lateral_accel))
+        first = min(request.obstacle_sigma[j], float(moved[:, j].min()))
+        last = max(request.obstacle_sigma[j], float(moved[:, j].max()))
+        zones |= (sigma >= first - parabola.half_length - lead) & (sigma <= last + parabola.half_length)
+    return zones

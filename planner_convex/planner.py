@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 
+from nearlimit.car import CarGeometry
+from nearlimit.corridor import road_corridor
 from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds, stage_speed_profile
@@ -54,6 +56,8 @@ class ScpSettings:
     stage_speed_bounds: bool = True  # per-stage v_max from the path's curvature, as planner_nlp
     stage_speed_factor: float = 0.95  # share of sqrt(a_lat / kappa) they allow, as planner_nlp
     weights: MpcWeights = field(default_factory=MpcWeights)  # eq. (13), as planner_nlp
+    car: CarGeometry = field(default_factory=CarGeometry)  # its half width sets the corridor
+    road_margin: float = 0.3  # m, the CoG corridor keeps this beyond the car's half width
     fallback_deceleration: float = 6.0  # m/s^2
 
 
@@ -84,6 +88,7 @@ class ScpPlanner:
         x = cp.Variable((K + 1, 7), name="x")
         u = cp.Variable((K, 2), name="u")
         o = cp.Variable(K, nonneg=True, name="o_tol")
+        r = cp.Variable(K, nonneg=True, name="r_tol")  # road-corridor slack (nearlimit.corridor)
         p = {
             "x0": cp.Parameter(7),
             "A": [cp.Parameter((7, 7)) for _ in range(K)],
@@ -96,6 +101,8 @@ class ScpPlanner:
             "a_min": cp.Parameter(), "a_max": cp.Parameter(),
             "g0": cp.Parameter((K, slots)), "gx": cp.Parameter((K, slots)), "gy": cp.Parameter((K, slots)),
             "x_bar": cp.Parameter((K + 1, 7)), "u_bar": cp.Parameter((K, 2)),
+            "road_nx": cp.Parameter(K), "road_ny": cp.Parameter(K),
+            "road_lo": cp.Parameter(K), "road_hi": cp.Parameter(K),
         }  # fmt: skip
         constraints = [x[0] == p["x0"]]
         constraints += [
@@ -115,12 +122,15 @@ class ScpPlanner:
                 + cp.multiply(p["gx"][:, j], x[1:, DI.X])
                 + cp.multiply(p["gy"][:, j], x[1:, DI.Y])
             )
+        across = cp.multiply(p["road_nx"], x[1:, DI.X]) + cp.multiply(p["road_ny"], x[1:, DI.Y])
+        constraints += [across <= p["road_hi"] + r, across >= p["road_lo"] - r]
         sigma = x[1:, DI.S]
         cost = (
             w_v * cp.sum_squares(p["v_max"] - x[1:, DI.VX])
             + w_x * cp.sum_squares(x[1:, DI.X] - p["ax"] - cp.multiply(p["bx"], sigma))
             + w_y * cp.sum_squares(x[1:, DI.Y] - p["ay"] - cp.multiply(p["by"], sigma))
             + w_o * cp.sum_squares(o)
+            + w.road * cp.sum_squares(r)
             + w_u * cp.sum_squares(u)
             + self.settings.trust_weight
             * (cp.sum_squares(x - p["x_bar"]) + cp.sum_squares(u - p["u_bar"]))
@@ -168,6 +178,25 @@ class ScpPlanner:
         g0, gx, gy = parabola_planes(coefficients, mask, states[1:, DI.X], states[1:, DI.Y])
         p["g0"].value, p["gx"].value, p["gy"].value = g0, gx, gy
         p["x_bar"].value, p["u_bar"].value = states, controls
+        normals, lower, upper = road_corridor(
+            request, states[1:, DI.S], self.road_inset, states[1:, [DI.X, DI.Y]]
+        )
+        p["road_nx"].value, p["road_ny"].value = normals[:, 0], normals[:, 1]
+        p["road_lo"].value, p["road_hi"].value = lower, upper
+
+    @property
+    def road_inset(self) -> float:
+        """m, how far inside the road's edges the centre of gravity is kept."""
+        return self.settings.car.half_width + self.settings.road_margin
+
+    def road_slack(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
+        """(K,) m: how far each stage's centre of gravity is beyond the corridor, linearized
+        at the stage's own closest reference point (exact to first order)."""
+        normals, lower, upper = road_corridor(
+            request, states[1:, DI.S], self.road_inset, states[1:, [DI.X, DI.Y]]
+        )
+        across = np.sum(normals * states[1:, [DI.X, DI.Y]], axis=1)
+        return np.maximum(np.maximum(across - upper, lower - across), 0.0)
 
     def speed_targets(
         self, request: PlanRequest, states: np.ndarray, profile: np.ndarray | None
@@ -197,6 +226,7 @@ class ScpPlanner:
             "x": float(w_x * np.sum((nxt[:, DI.X] - px) ** 2)),
             "y": float(w_y * np.sum((nxt[:, DI.Y] - py) ** 2)),
             "obstacle": float(w_o * np.sum(slack**2)),
+            "road": float(w.road * np.sum(self.road_slack(request, states) ** 2)),
             "control": float(w_u * np.sum(controls**2)),
         }
 
