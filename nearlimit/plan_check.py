@@ -61,18 +61,18 @@ def plan_positions(plan: Plan, t: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(t, plan.t, plan.xy[:, 0]), np.interp(t, plan.t, plan.xy[:, 1])])
 
 
+PROJECTION_WINDOW = 12.0  # m, each sample's closest point is searched this far from its hint
+
+
 def corner_offsets(
-    path: ReferencePath, xy: np.ndarray, course: np.ndarray, car: CarGeometry, s_hint: float
+    path: ReferencePath, xy: np.ndarray, course: np.ndarray, car: CarGeometry, s_hint: np.ndarray
 ) -> np.ndarray:
-    """(n,) the largest |lateral offset| of the footprint's four corners from ``path``, m."""
-    s, lateral = path.project(xy, s_hint=np.full(len(xy), s_hint), window=max(60.0, 2 * _span(xy)))
+    """(n,) the largest |lateral offset| of the footprint's four corners from ``path``, m.
+    ``s_hint`` (n,) m: each sample's expected arc length (the plan's s0 + sigma there)."""
+    s, lateral = path.project(xy, s_hint=s_hint, window=PROJECTION_WINDOW)
     relative = course - path.heading_at(s)
     across = np.abs(car.half_length * np.sin(relative)) + car.half_width * np.abs(np.cos(relative))
     return np.abs(lateral) + across
-
-
-def _span(xy: np.ndarray) -> float:
-    return float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
 
 
 def check_plan(
@@ -91,7 +91,8 @@ def check_plan(
     t = sample_times(plan, spacing)
     xy = plan_positions(plan, t)
     course = course_angles(plan, t)
-    offsets = corner_offsets(path, xy, course, car, s_hint=plan.s0)
+    hints = plan.s0 + np.interp(t, plan.t, plan.sigma)
+    offsets = corner_offsets(path, xy, course, car, s_hint=hints)
     worst_offset = float(offsets.max())
     clearance, reason = np.inf, ""
     for index, obstacle in enumerate(obstacles, start=1):

@@ -181,13 +181,24 @@ def test_stage_speed_bounds_follow_the_qss_profile_and_brake_in_time_for_the_cur
     assert np.all(bounds[:-1] ** 2 <= (bounds[1:] ** 2 + 2 * decel * np.diff(sigma[1:])) * 1.01)
 
 
-def test_stage_speed_bounds_fall_back_to_the_paper_bound_near_obstacles():
+def test_near_an_obstacle_in_a_curve_the_swerve_and_the_curve_share_the_grip():
+    """In a swerve zone the targets stay below sqrt((1 - share) beta R) (closed form); on
+    the same curve without the obstacle they reach sqrt(beta R) times the speed factor."""
     from nearlimit.horizon import stage_speed_bounds
+    from nearlimit.swerve import SWERVE_SHARE
 
-    path = ReferencePath.from_segments([Straight(80.0), Arc(15.0, np.pi)])
-    obstacle = place_obstacle(CircleObstacle(*path.position(50.0), 1.0), path)
-    request = prepare_request(
-        _state_on_path(path, 20.0, 14.0), path, ENVELOPE, 1.0, (obstacle,), s_hint=20.0
-    )
-    sigma = np.linspace(0.0, 80.0, request.steps + 1)
-    assert np.all(stage_speed_bounds(request, sigma) == request.v_max)
+    radius = 40.0
+    path = ReferencePath.from_segments([Straight(30.0), Arc(radius, np.pi)])
+    obstacle = place_obstacle(CircleObstacle(*path.offset_point(60.0, 0.3), 1.0), path)
+    state = _state_on_path(path, 30.0, 14.0)
+    clear = prepare_request(state, path, ENVELOPE, 1.0, (), s_hint=30.0)
+    near = prepare_request(state, path, ENVELOPE, 1.0, (obstacle,), s_hint=30.0)
+    sigma = np.linspace(0.0, 45.0, near.steps + 1)
+    beta = near.envelope.beta
+    shared = np.sqrt((1.0 - SWERVE_SHARE) * beta * radius)
+    # From the curve's start (5 m ahead) to the obstacle (30 m ahead, 0.3 m left of the path).
+    in_curve = (sigma[1:] >= 5.0) & (sigma[1:] <= 30.0)
+    assert np.all(stage_speed_bounds(near, sigma)[in_curve] <= shared * 1.001)
+    free = stage_speed_bounds(clear, sigma)[in_curve]
+    assert np.min(free) > 1.2 * shared  # the cap is the obstacle's, not the curve's
+

@@ -92,7 +92,7 @@ class _Scripted:
         self.plans, self.made = plans, 0
 
     def reset(self):
-        self.made = 0
+        """A script has no warm start to forget: it goes on with its next plan."""
 
     def plan(self, request):
         self.made += 1
@@ -126,10 +126,15 @@ def test_the_guard_returns_a_safe_alternative_and_lists_what_it_rejected():
     plan = guard.plan(_request([obstacle]))
     assert check_plan(plan, ROAD, 5.0, (obstacle,), CAR).safe
     assert not plan.emergency and np.array_equal(plan.xy, safe.xy)
-    # The first plan and the obstacle-free and other-side starts were rejected, with reasons.
+    # The first plan and the cold, obstacle-free and other-side starts were rejected, with
+    # their reasons.
     reasons = [reason for _, reason in plan.rejected]
-    assert len(reasons) == 3 and "obstacle 1" in reasons[0]
-    assert reasons[1].startswith("obstacle-free guess") and reasons[2].startswith("other side")
+    assert len(reasons) == 4 and "obstacle 1" in reasons[0]
+    assert [r.split(":")[0] for r in reasons[1:]] == [
+        "cold start",
+        "obstacle-free guess",
+        "other side",
+    ]
 
 
 def test_the_emergency_plan_passes_whenever_the_previous_plan_did():
@@ -144,8 +149,10 @@ def test_the_emergency_plan_passes_whenever_the_previous_plan_did():
     emergency = guard.plan(_request(wall, time=0.2, speed=20.0))
     assert emergency.emergency
     assert check_plan(emergency, ROAD, 5.0, wall, CAR).safe
-    # Hardest braking the envelope allows: a_min(v0) at 20 m/s.
-    assert np.diff(emergency.speed)[0] / 0.2 == pytest.approx(ENV.a_min(20.0), rel=1e-6)
+    # Hardest braking the envelope allows on a straight: the friction ellipse's alpha or
+    # a_min(v0), whichever is smaller (at 20 m/s, alpha), integrated over 0.2 s.
+    expected = -min(ENV.alpha, abs(ENV.a_min(20.0)))
+    assert np.diff(emergency.speed)[0] / 0.2 == pytest.approx(expected, rel=2e-3)
 
 
 def test_the_runner_counts_unsafe_plans_of_an_unguarded_planner():

@@ -95,9 +95,9 @@ def test_stage_targets_are_logged_for_every_solved_plan(logged_run):
     assert _rows(chunks, "/speed/stage_target") == summary["plans"] - summary["plan_failures"]
     targets, v_max = _scalars(chunks, "/speed/stage_target"), _scalars(chunks, "/speed/v_max")
     assert np.all(np.isfinite(targets)) and np.all(targets > 0)
-    # The obstacle is in every request of this short run: the targets fall back to the
-    # paper's single v_max (nearlimit.horizon.stage_speed_bounds near obstacles).
-    assert targets == pytest.approx(v_max, rel=1e-9)
+    # The obstacle is in every request of this short run, and the targets are per stage there
+    # too (nearlimit.horizon.stage_speed_bounds): not the paper's single v_max throughout.
+    assert not np.allclose(targets, v_max, rtol=1e-6)
 
 
 def test_blueprint_is_in_the_file(logged_run):

@@ -1,0 +1,53 @@
+"""Obstacle parabolas opened to the swerve (nearlimit.swerve) against closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nearlimit.obstacles import bounding_parabola
+from nearlimit.swerve import swerve_distance, swerve_parabola
+
+
+def bang_bang_distance(displacement: float, speed: float, accel: float, dt: float = 1e-4):
+    """Road covered by a lateral move of ``displacement`` m at ``speed`` m/s: full lateral
+    acceleration until halfway, full deceleration after, integrated numerically."""
+    y, vy, x = 0.0, 0.0, 0.0
+    while y < displacement / 2:
+        vy += accel * dt
+        y += vy * dt
+        x += speed * dt
+    while vy > 0:
+        vy -= accel * dt
+        y += max(vy, 0.0) * dt
+        x += speed * dt
+    return x, y
+
+
+@given(
+    displacement=st.floats(0.5, 4.0),
+    speed=st.floats(3.0, 35.0),
+    accel=st.floats(2.0, 8.0),
+)
+def test_swerve_distance_is_the_road_a_bang_bang_lateral_move_takes(displacement, speed, accel):
+    x, y = bang_bang_distance(displacement, speed, accel)
+    assert y == pytest.approx(displacement, rel=2e-3)
+    assert float(swerve_distance(displacement, speed, accel)) == pytest.approx(x, rel=2e-3)
+
+
+@pytest.mark.parametrize("speed", [8.0, 15.0, 25.0, 35.0])
+def test_the_opened_parabola_drops_by_the_swerve_within_its_distance(speed):
+    """Its boundary falls by the whole vertex offset within eq. (1)'s distance of the vertex,
+    and it still holds the paper's parabola (wider, never narrower)."""
+    paper = bounding_parabola((0.0, 0.0), 1.0, 0.0, side=1)
+    share, beta = 0.5, 8.18
+    opened = swerve_parabola(paper, speed, share, beta)
+    d = opened.vertex_offset
+    length = float(swerve_distance(d, speed, share * beta))
+    drop = opened.width_coefficient * length**2
+    assert drop == pytest.approx(d, rel=1e-9) or opened.width_coefficient == paper.width_coefficient
+    assert opened.width_coefficient <= paper.width_coefficient
+    xi = np.linspace(-30.0, 30.0, 61)
+    assert np.all(opened.boundary(xi)[:, 1] >= paper.boundary(xi)[:, 1] - 1e-12)
