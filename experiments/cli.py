@@ -314,6 +314,46 @@ def _cmd_scenario_random(args: argparse.Namespace) -> int:
     return 0
 
 
+def _seeds(text: str) -> list[int]:
+    """Seeds as "1-50", "3" or "1,4,9"."""
+    try:
+        seeds = []
+        for part in text.split(","):
+            first, _, last = part.partition("-")
+            seeds += list(range(int(first), int(last or first) + 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds must look like 1-50 or 1,4,9, got {text!r}") from None
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"seeds must be integers >= 0, got {text!r}")
+    return seeds
+
+
+def _cmd_scenario_evaluate(args: argparse.Namespace) -> int:
+    import json
+
+    from experiments.random_eval import cells_for, evaluate, planner_table, runs_table
+
+    moving = {"no": [False], "yes": [True], "both": [False, True]}[args.moving]
+    cells = cells_for(args.seeds, moving, args.mu, args.planners)
+    print(f"{len(cells)} runs in {args.workers} processes")
+    results = evaluate(cells, args.workers)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs, planners = runs_table(results), planner_table(results)
+    (out / "runs.txt").write_text(runs + "\n")
+    (out / "planners.txt").write_text(planners + "\n")
+    rows = [
+        {**vars(r.cell), **{k: v for k, v in vars(r).items() if k != "cell"}, "clean": r.clean}
+        for r in results
+    ]
+    (out / "results.json").write_text(json.dumps(rows, indent=2) + "\n")
+    print(runs)
+    print()
+    print(planners)
+    print(f"wrote runs.txt, planners.txt and results.json in {out}")
+    return 0
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -472,6 +512,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     scenario = sub.add_parser("scenario", help="scenario files")
     scenario_sub = scenario.add_subparsers(dest="scenario_command", required=True)
+    evaluate = scenario_sub.add_parser(
+        "evaluate",
+        help="run planners on random scenarios (seeds x moving x mu x planner) and count clean runs",
+    )
+    evaluate.add_argument("seeds", type=_seeds, help="seeds, e.g. 1-50 or 1,4,9")
+    evaluate.add_argument(
+        "--moving", choices=("no", "yes", "both"), default="both", help="moving obstacles"
+    )
+    evaluate.add_argument("--mu", type=float, nargs="+", default=[1.0], help="road frictions")
+    evaluate.add_argument(
+        "--planners", nargs="+", default=["nlp", "scp", "kinematic"], help="planner names"
+    )
+    evaluate.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    evaluate.add_argument("--out", default="out/evaluate", help="directory for the tables")
+    evaluate.set_defaults(func=_cmd_scenario_evaluate)
     random = scenario_sub.add_parser(
         "random",
         help="write a random scenario (a path of straights, arcs and Bezier turns; obstacles "
