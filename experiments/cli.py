@@ -322,7 +322,9 @@ def _seeds(text: str) -> list[int]:
             first, _, last = part.partition("-")
             seeds += list(range(int(first), int(last or first) + 1))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"seeds must look like 1-50 or 1,4,9, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"seeds must look like 1-50 or 1,4,9, got {text!r}"
+        ) from None
     if not seeds or min(seeds) < 0:
         raise argparse.ArgumentTypeError(f"seeds must be integers >= 0, got {text!r}")
     return seeds

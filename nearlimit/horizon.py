@@ -206,9 +206,7 @@ def prepare_request(
         v_max=v_max,
         mu=float(mu),
         envelope=env,
-        obstacles=tuple(
-            swerve_parabola(o.parabola, v0, SWERVE_SHARE, env.beta) for o in relevant
-        ),
+        obstacles=tuple(swerve_parabola(o.parabola, v0, SWERVE_SHARE, env.beta) for o in relevant),
         obstacle_sigma=tuple(float(o.s - s0) for o in relevant),
         obstacle_circles=tuple(o.obstacle for o in relevant),
         road_half_width=float(road_half_width),

@@ -58,7 +58,9 @@ def course_angles(plan: Plan, t: np.ndarray) -> np.ndarray:
 
 def plan_positions(plan: Plan, t: np.ndarray) -> np.ndarray:
     """(n, 2) planned positions at times ``t`` (linear between stages)."""
-    return np.column_stack([np.interp(t, plan.t, plan.xy[:, 0]), np.interp(t, plan.t, plan.xy[:, 1])])
+    return np.column_stack(
+        [np.interp(t, plan.t, plan.xy[:, 0]), np.interp(t, plan.t, plan.xy[:, 1])]
+    )
 
 
 PROJECTION_WINDOW = 12.0  # m, each sample's closest point is searched this far from its hint

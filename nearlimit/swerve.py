@@ -65,5 +65,7 @@ def swerve_zones(request: PlanRequest, share: float = SWERVE_SHARE) -> np.ndarra
         lead = float(swerve_distance(parabola.vertex_offset, request.v_max, lateral_accel))
         first = min(request.obstacle_sigma[j], float(moved[:, j].min()))
         last = max(request.obstacle_sigma[j], float(moved[:, j].max()))
-        zones |= (sigma >= first - parabola.half_length - lead) & (sigma <= last + parabola.half_length)
+        zones |= (sigma >= first - parabola.half_length - lead) & (
+            sigma <= last + parabola.half_length
+        )
     return zones

@@ -224,7 +224,9 @@ class NlpPlanner:
             self._g(layout.join_w(controls, np.zeros((layout.steps, len(SLACKS)))), params)
         ).ravel()
         start = layout.steps * layout.n_env
-        obstacle = g[start : start + layout.steps * layout.slots].reshape(layout.steps, layout.slots)
+        obstacle = g[start : start + layout.steps * layout.slots].reshape(
+            layout.steps, layout.slots
+        )
         road = g[start + layout.steps * layout.slots :].reshape(layout.steps, ROAD_ROWS)
         return np.column_stack(
             [

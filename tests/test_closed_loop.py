@@ -195,17 +195,15 @@ README_PAPER_LAP = {
 }
 README_QSS_LAP_S = 34.0
 README_NLP_OVER_QSS_TRACKER = 1.006
-# paper-obstacles, nlp, with the safety guard (the default): docs/design.md pitfall 22's
-# measurement. (The README's paper-obstacles table, 43.0 s, 0.32 m, 13.15 m/s, predates the
-# guard: --no-safety-guard still gives it.) Its lateral error is not documented: the
-# figures here are this run's, measured when the test was written.
+# paper-obstacles, nlp, with the safety guard, the road corridor and the opened parabolas
+# (the defaults): the README's `nearlimit compare paper-obstacles` row.
 DESIGN_PAPER_OBSTACLES_NLP = {
-    "lap_s": 47.4,
-    "lap_ratio": 1.39,
-    "mean_speed": 11.86,
-    "clearance": 0.91,
-    "rms": 1.001,  # measured
-    "max_error": 3.107,  # measured
+    "lap_s": 44.2,
+    "lap_ratio": 1.30,
+    "mean_speed": 12.67,
+    "clearance": 0.95,
+    "rms": 1.337,
+    "max_error": 3.098,
 }
 LAP_S_ABS = 0.1  # s: the README's lap times are printed to 0.1 s
 
@@ -243,7 +241,7 @@ def test_paper_lap_nlp_laps_within_the_readme_share_of_the_baseline(paper_lap_ru
 
 def test_paper_obstacles_nlp_reproduces_the_documented_run():
     """paper-obstacles with nlp and the safety guard: no collision, no unsafe plan driven,
-    the footprint on the road, 0.91 m clearance (a clearance halved fails: tolerance 0.1 m),
+    the footprint on the road, 0.95 m clearance (a clearance halved fails: tolerance 0.1 m),
     the lap and mean speed as documented, and the swerves' lateral error."""
     from experiments.comparison import run_planner
 

@@ -201,4 +201,3 @@ def test_near_an_obstacle_in_a_curve_the_swerve_and_the_curve_share_the_grip():
     assert np.all(stage_speed_bounds(near, sigma)[in_curve] <= shared * 1.001)
     free = stage_speed_bounds(clear, sigma)[in_curve]
     assert np.min(free) > 1.2 * shared  # the cap is the obstacle's, not the curve's
-

@@ -44,7 +44,9 @@ def test_road_edge_is_the_corner_offset_in_closed_form():
     # On a straight with the car parallel to it, the farthest corner is |y| + half_width.
     for lateral in (0.0, 2.0, -3.5):
         result = check_plan(straight_plan(lateral), ROAD, 5.0, (), CAR)
-        assert result.max_footprint_offset_m == pytest.approx(abs(lateral) + CAR.half_width, abs=1e-9)
+        assert result.max_footprint_offset_m == pytest.approx(
+            abs(lateral) + CAR.half_width, abs=1e-9
+        )
     assert check_plan(straight_plan(4.0), ROAD, 5.0, (), CAR).safe  # 4.805 m <= 5 m
     off = check_plan(straight_plan(4.3), ROAD, 5.0, (), CAR)  # 5.105 m > 5 m
     assert not off.safe and "off the road" in off.reason
