@@ -3,7 +3,8 @@
 Holds: ``scenario`` (scenario files, built-ins in ``scenarios/``), ``planners`` (planners and
 controllers by name), ``setup`` (the closed loop's switches), ``comparison`` (running planners
 on a scenario), ``tables`` (the printed tables), ``ablation``, ``bench``, ``plots``,
-``envelope_figures`` and ``cli``.
+``envelope_figures``, ``random_scenario`` (random scenario files), ``random_eval`` (planners
+on many random scenarios) and ``cli``.
 
 May import: everything.
 """

@@ -211,8 +211,8 @@ def _scenario(args: argparse.Namespace):
     scenario = load_scenario(args.scenario)
     if args.mu is None:
         return scenario
-    if not (args.mu > 0 and args.mu == args.mu):
-        raise ScenarioError(f"--mu must be a road friction > 0, got {args.mu}")
+    if not 0 < args.mu <= 2.0:  # as a scenario's own mu (also refuses NaN)
+        raise ScenarioError(f"--mu must be a road friction in (0, 2], got {args.mu}")
     return replace(scenario, mu=args.mu)
 
 

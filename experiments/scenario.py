@@ -145,7 +145,7 @@ def _path(data: dict, source: str) -> ReferencePath:
         )
     if "path" in data:
         name = data["path"]
-        if name not in NAMED_PATHS:
+        if not isinstance(name, str) or name not in NAMED_PATHS:
             raise ScenarioError(
                 f"{source}: path = {name!r} is not a named path; use one of {', '.join(NAMED_PATHS)}"
             )

@@ -47,6 +47,8 @@ def summary_start_speed(_path) -> float:
     [
         (["--envelope", "no-such-envelope"], "neither a preset"),
         (["--mu", "-0.5"], "--mu must be"),
+        (["--mu", "3"], "--mu must be"),
+        (["--mu", "nan"], "--mu must be"),
         (["--controller", "paper", "--planner", "no-such-planner"], "unknown planner"),
     ],
 )

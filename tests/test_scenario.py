@@ -139,6 +139,8 @@ def test_a_named_path_is_the_paper_path_and_errors_name_the_key():
     assert scenario.path.length == pytest.approx(paper_path().length, abs=1e-9)
     with pytest.raises(ScenarioError, match=r"named.toml: path = 'ring' is not a named path"):
         parse_scenario({"path": "ring"}, "named.toml")
+    with pytest.raises(ScenarioError, match=r"named.toml: path = \['paper'\] is not a named"):
+        parse_scenario({"path": ["paper"]}, "named.toml")
     both = {"path": "paper", "segment": [{"kind": "straight", "length": 50.0}]}
     with pytest.raises(ScenarioError, match=r"exactly one of .* got segment, path"):
         parse_scenario(both, "named.toml")
