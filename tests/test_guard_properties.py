@@ -1,0 +1,137 @@
+"""Property tests of the guarded planners (issue "Safe plans", item 6): random requests with
+static and moving obstacles at 5-35 m/s, for nlp, scp and kinematic behind the safety guard.
+
+Every plan a guarded planner returns passes the plan check with the guard's margin, or is
+its emergency plan; every checked double-integrator plan keeps its controls inside the
+envelope; and an emergency plan that follows a plan which passed passes the check itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from closed_loop.car import car_geometry
+from nearlimit.envelope import identified_envelope
+from nearlimit.guard import CHECK_MARGIN, SafetyGuard
+from nearlimit.horizon import prepare_request
+from nearlimit.obstacles import CircleObstacle, PathMotion, place_obstacle
+from nearlimit.path import Arc, ReferencePath, Straight
+from nearlimit.plan_check import check_plan
+from planner_convex import ScpPlanner
+from planner_nlp import NlpPlanner
+from sim.vehicle import VehicleParams
+
+ENV = identified_envelope()
+CAR = car_geometry(VehicleParams())
+HALF_WIDTH = 5.0
+
+
+@pytest.fixture(scope="module")
+def planners():
+    return {
+        "nlp": NlpPlanner(gamma=ENV.gamma),
+        "kinematic": NlpPlanner(model="kinematic-bicycle", gamma=ENV.gamma),
+        "scp": ScpPlanner(gamma=ENV.gamma),
+    }
+
+
+@st.composite
+def scenes(draw):
+    """A path (a straight, or a straight into an arc), the car's speed, and 1-3 obstacles
+    ahead within 1 m of the path, the first of them possibly moving."""
+    radius = draw(st.floats(30.0, 150.0))
+    turn = draw(st.sampled_from([0.0, 1.0, -1.0]))
+    segments = [Straight(40.0)] + ([Arc(radius, turn * 1.5)] if turn else [Straight(150.0)])
+    path = ReferencePath.from_segments(segments)
+    speed = draw(st.floats(5.0, 35.0))
+    count = draw(st.integers(1, 3))
+    obstacles = []
+    for i in range(count):
+        s = draw(st.floats(15.0, 90.0)) + 30.0 * i
+        offset = draw(st.floats(-1.0, 1.0))
+        radius_o = draw(st.floats(0.4, 1.2))
+        x, y = path.offset_point(min(s, path.length), offset)
+        along = None
+        if i == 0 and draw(st.booleans()):
+            along = PathMotion(path, min(s, path.length), offset, draw(st.floats(0.0, 10.0)))
+        obstacles.append(CircleObstacle(float(x), float(y), radius_o, along=along))
+    return path, speed, tuple(obstacles)
+
+
+def _request(path, speed, obstacles, time=0.0, state=None):
+    if state is None:
+        xy, heading = path.position(0.0), float(path.heading_at(0.0))
+        state = np.array([xy[0], xy[1], heading, speed, 0.0, 0.0])
+    placed = tuple(place_obstacle(o, path, time=time) for o in obstacles)
+    return prepare_request(
+        state, path, ENV, 1.0, placed, time=time, s_hint=0.0, road_half_width=HALF_WIDTH
+    )
+
+
+@pytest.mark.parametrize("name", ["nlp", "scp", "kinematic"])
+@settings(max_examples=20)
+@given(scene=scenes())
+def test_guarded_plans_pass_the_check_or_are_emergency_plans(planners, name, scene):
+    path, speed, obstacles = scene
+    inner = planners[name]
+    inner.reset()
+    guard = SafetyGuard(inner, path, HALF_WIDTH, CAR)
+    request = _request(path, speed, obstacles)
+    first = guard.plan(request)
+    verdict = check_plan(first, path, HALF_WIDTH, obstacles, CAR, CHECK_MARGIN)
+    assert verdict.safe or first.emergency, verdict.reason
+    if not first.emergency and first.model == "double-integrator":
+        assert np.all(request.envelope.margins(first.controls, request.v0) >= -1e-2)
+    # The next replanning, 0.1 s on, from where the plan said the car would be.
+    xy, heading, v, _ = first.sample(0.1)
+    state = np.array([xy[0], xy[1], heading, max(v, 0.0), 0.0, 0.0])
+    second = guard.plan(_request(path, speed, obstacles, time=0.1, state=state))
+    if second.emergency and verdict.safe:
+        again = check_plan(second, path, HALF_WIDTH, obstacles, CAR, 0.0)
+        assert again.safe, again.reason
+
+
+def test_an_emergency_plan_follows_the_last_safe_plan():
+    """A script whose second plan drives into an obstacle: the guard's emergency plan brakes
+    along the first plan's path and passes."""
+    path = ReferencePath.from_segments([Straight(200.0)])
+    obstacle = CircleObstacle(45.0, 0.0, 1.0)
+    request = _request(path, 10.0, (obstacle,))
+    guard = SafetyGuard(_Reckless(), path, HALF_WIDTH, CAR)
+    first = guard.plan(request)
+    assert not first.emergency
+    second = guard.plan(replace(_request(path, 10.0, (obstacle,), time=0.1)))
+    assert second.emergency
+    assert check_plan(second, path, HALF_WIDTH, (obstacle,), CAR, 0.0).safe
+
+
+class _Reckless:
+    """Plans a stop short of x = 30 m first, then straight through x = 45 m at 20 m/s."""
+
+    name = "reckless"
+
+    def __init__(self):
+        self.made = 0
+
+    def reset(self):
+        """Nothing to forget."""
+
+    def snapshot(self):
+        return self.made
+
+    def restore(self, snapshot):
+        self.made = snapshot
+
+    def plan(self, request):
+        from nearlimit.fallback import braking_plan
+
+        self.made += 1
+        if self.made == 1:
+            return replace(braking_plan(request, 2.0, "path"), success=True, fallback=False)
+        fast = replace(request, state=np.array([*request.state[:3], 20.0, 0.0, 0.0]))
+        return replace(braking_plan(fast, 0.01, "path"), success=True, fallback=False)
