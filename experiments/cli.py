@@ -154,6 +154,7 @@ def _run_one(scenario, planner_name: str, args: argparse.Namespace, rerun_file: 
             scenario.obstacles,
             rerun_file,
             spawn=args.rerun_spawn,
+            road_half_width=scenario.half_width,
         )
         if recording is None and rerun_file is not None:
             print(

@@ -3,14 +3,17 @@
 Logged (entity paths):
 
 - ``world/reference``, ``world/road_edges`` (static): the path and lines ``road_half_width``
-  m to each side; ``world/obstacles`` (static): the obstacle circles.
+  m to each side; ``world/obstacles``: the obstacle circles (static when none moves, else
+  where they stand at each replanning).
 - Per replanning step, on the ``plan_step`` sequence and the ``sim_time`` timeline:
   ``world/plan`` (the plan's positions, one strip per plan), ``world/reference_fit`` (the
   request's p_X, p_Y over the fit window), ``world/parabolas`` (each relevant obstacle's
   parabola), ``solver/solve_time_ms``, ``solver/iterations``, ``solver/cost/<term>``,
   ``speed/v_max`` (the paper's one bound), ``speed/stage_target`` (the MPC's target for its
   next stage: the per-stage speed target), ``solver/envelope_usage`` (max over the plan of (u_x/alpha)^2 +
-  (u_y/beta)^2, double-integrator plans), and a ``log`` text line for each failure or fallback.
+  (u_y/beta)^2, double-integrator plans), ``world/rejected`` (the plans the safety guard
+  rejected for that request, one strip each), ``solver/rejected`` (how many) and a ``log``
+  text line for each failure, fallback, rejected plan (with its reason) and emergency plan.
 - Per controller step (sent as columns when the run ends, which keeps the overhead low):
   ``world/car`` (the footprint outline, one strip per step), ``world/trace`` and
   ``world/target`` (the point the steering law steers toward: the CoG's projection on the
@@ -74,7 +77,7 @@ class RerunObserver:
         path: ReferencePath,
         obstacles: tuple[CircleObstacle, ...] = (),
         vehicle: VehicleParams | None = None,
-        road_half_width: float = 3.5,
+        road_half_width: float = 5.0,  # m, the scenario's half_width
     ):
         self.rec = recording
         self.vehicle = vehicle or VehicleParams()
@@ -82,6 +85,7 @@ class RerunObserver:
         self._rows: list[tuple] = []
         self._outlines: list[np.ndarray] = []
         self._targets: list[np.ndarray] = []
+        self.obstacles = tuple(obstacles)
         self._log_static(path, obstacles, road_half_width)
 
     def _log_static(self, path: ReferencePath, obstacles, half_width: float) -> None:
@@ -93,14 +97,17 @@ class RerunObserver:
         self.rec.log(
             "world/road_edges", rr.LineStrips2D(edges, colors=[[140, 140, 140]]), static=True
         )
-        if obstacles:
-            centres = [[o.x, o.y] for o in obstacles]
-            radii = [[o.radius, o.radius] for o in obstacles]
-            self.rec.log(
-                "world/obstacles",
-                rr.Ellipses2D(centers=centres, half_sizes=radii, colors=[[255, 140, 0]]),
-                static=True,
-            )
+        if obstacles and not any(o.moving for o in obstacles):
+            self._log_obstacles(0.0, static=True)
+
+    def _log_obstacles(self, time: float, static: bool = False) -> None:
+        centres = [o.centre_at(time) for o in self.obstacles]
+        radii = [[o.radius, o.radius] for o in self.obstacles]
+        self.rec.log(
+            "world/obstacles",
+            rr.Ellipses2D(centers=centres, half_sizes=radii, colors=[[255, 140, 0]]),
+            static=static,
+        )
 
     def __call__(self, record: StepRecord) -> None:
         x = record.state
@@ -156,7 +163,18 @@ class RerunObserver:
             env = request.envelope
             usage = (plan.controls[:, 0] / env.alpha) ** 2 + (plan.controls[:, 1] / env.beta) ** 2
             rec.log("solver/envelope_usage", rr.Scalars(float(usage.max())))
-        if not plan.success or plan.fallback:
+        if any(o.moving for o in self.obstacles):
+            self._log_obstacles(record.time)
+        rec.log("solver/rejected", rr.Scalars(float(len(plan.rejected))))
+        rec.log(
+            "world/rejected",
+            rr.LineStrips2D([p.xy for p, _ in plan.rejected], colors=[[200, 40, 200]]),
+        )
+        for _, reason in plan.rejected:
+            rec.log("log", rr.TextLog(f"t = {record.time:.2f} s: rejected: {reason}", level="WARN"))
+        if plan.emergency:
+            rec.log("log", rr.TextLog(f"t = {record.time:.2f} s: emergency plan", level="ERROR"))
+        elif not plan.success or plan.fallback:
             rec.log(
                 "log",
                 rr.TextLog(f"t = {record.time:.2f} s: {plan.status}: {plan.message}", level="WARN"),

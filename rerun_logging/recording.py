@@ -40,6 +40,7 @@ def open_recording(
     obstacles: tuple[CircleObstacle, ...],
     file: Path | None,
     spawn: bool = False,
+    road_half_width: float = 5.0,
 ) -> RunRecording | None:
     """A recording of one run to ``file`` and/or a spawned viewer; None when neither could be
     opened (each failure is logged as a warning)."""
@@ -54,4 +55,5 @@ def open_recording(
             logger.warning("cannot spawn a Rerun viewer: %s", err)
     if not (written or spawned):
         return None
-    return RunRecording(stream, RerunObserver(stream, path, obstacles), file if written else None)
+    observer = RerunObserver(stream, path, obstacles, road_half_width=road_half_width)
+    return RunRecording(stream, observer, file if written else None)

@@ -25,6 +25,7 @@ length = 30.0
 s = 60.0
 offset = 3.0
 radius = 0.5
+speed = 2.0
 """
 
 
@@ -114,3 +115,10 @@ def test_unwritable_file_does_not_stop_the_run(tmp_path, capsys):
     assert _run_recorded(scenario, tmp_path / "out", blocker / "run.rrd") == 0
     assert "cannot write" in capsys.readouterr().err
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["finished"]
+
+
+def test_moving_obstacles_and_rejected_plans_are_logged_at_every_replanning(logged_run):
+    _, chunks, _, summary = logged_run
+    assert _rows(chunks, "/world/obstacles") == summary["plans"]  # the obstacle moves
+    assert _rows(chunks, "/solver/rejected") == summary["plans"]
+    assert _scalars(chunks, "/solver/rejected").sum() == summary["plans_rejected"]
