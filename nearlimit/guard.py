@@ -95,16 +95,18 @@ class SafetyGuard:
         self.margin = margin
         self.name = planner.name
         self._last_safe: Plan | None = None
+        self._braking = False  # the last plan returned was an emergency plan
 
     def reset(self) -> None:
         self.planner.reset()
         self._last_safe = None
+        self._braking = False
 
     def snapshot(self) -> object:
-        return self.planner.snapshot(), self._last_safe
+        return self.planner.snapshot(), self._last_safe, self._braking
 
     def restore(self, snapshot: object) -> None:
-        inner, self._last_safe = snapshot
+        inner, self._last_safe, self._braking = snapshot
         self.planner.restore(inner)
 
     def check(self, plan: Plan, request: PlanRequest) -> PlanCheck:
@@ -113,10 +115,15 @@ class SafetyGuard:
         )
 
     def _alternatives(self, request: PlanRequest):
-        """(name, plan) of each other start, every one from the state before the first solve."""
+        """(name, plan) of each other start, every one from the state before the first solve.
+        While the guard is braking (its last plan was an emergency plan), only the cold start
+        is tried: in front of a blocked road every start fails at every replanning, and the
+        others cost four solves each time for nothing."""
         start = self.planner.snapshot()
         self.planner.reset()
         yield "cold start", self.planner.plan(request)
+        if self._braking:
+            return
         if request.obstacles:
             self.planner.restore(start)
             self.planner.plan(without_obstacles(request))
@@ -132,7 +139,7 @@ class SafetyGuard:
         first = self.planner.plan(request)
         verdict = self.check(first, request)
         if verdict.safe:
-            self._last_safe = first
+            self._last_safe, self._braking = first, False
             return first
         rejected = [(first, verdict.reason)]
         best: tuple[Plan, object] | None = None
@@ -146,10 +153,11 @@ class SafetyGuard:
         if best is not None:
             plan, state = best
             self.planner.restore(state)
-            self._last_safe = plan
+            self._last_safe, self._braking = plan, False
             return replace(plan, rejected=tuple(rejected))
         self.planner.restore(before)
         emergency = self.emergency_plan(request)
+        self._braking = True
         logger.info(
             "%s at t = %.2f s: no plan passed the check (%s); emergency braking",
             self.name,

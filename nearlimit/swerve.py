@@ -16,14 +16,22 @@ when c = a / (4 v^2); :func:`swerve_parabola` opens each obstacle's parabola at 
 wide for the car's current speed, so the planner starts moving aside where the swerve must
 start. A wider parabola still holds the grown shape, so the collision guarantee stands.
 
-Measured on paper-obstacles and random seeds 1-3 and 4-6 moving (nlp, the safety guard on,
-the road corridor, braking within the friction ellipse for emergencies; docs/design.md):
-with the fixed parabolas 4 of 7 runs ended clean and two collided while tracking checked
-plans; with the opened ones 4 of 7 and none collided. Opening them further at low speed (to
-the speed the car would like to pass at) left 1 of 7 clean, and so did capping the speed
-targets by the speed at which eq. (1) fits before each obstacle: the car slowed for every
-obstacle it had not moved aside for yet, and the narrower parabolas of the lower speeds
-delayed the move further.
+Measured on paper-obstacles and random seeds 1-3 (static) and 4-6 (moving), nlp and scp,
+mu = 1, with the safety guard, the road corridor and grip-limited emergency braking: with the
+opened parabolas and the swerve zones below, 11 of 14 runs ended clean (finished, no
+collision, no road departure, no unsafe plan driven). Measured on nlp alone while building
+it (swerve share 0.7, no zones yet): with the fixed parabolas 4 of 7 runs clean and two
+collided while tracking checked plans, with the opened ones 4 of 7 and none collided; opening
+them further at low speed (to the speed the car would like to pass at) left 1 of 7 clean, and
+so did capping the speed targets by the speed at which eq. (1) fits before each obstacle: the
+car slowed for every obstacle it had not moved aside for yet, and the narrower parabolas of
+the lower speeds delayed the move further. A share of 0.7 left 2 of 7 scp runs clean, 0.4 and
+0.5 (with the zones) 9 of 14 each; the 0.25 m check margin of the guard then made it 11.
+
+Where the car may be swerving (:func:`swerve_zones`), the curve and the swerve share the
+grip: the per-stage speed targets' lateral limit there is sqrt((1 - share) beta / |kappa|)
+(:func:`nearlimit.horizon.stage_speed_profile`); without it scp slid out of a 71 m curve at
+23 m/s while swerving around an obstacle on its outside.
 """
 
 from __future__ import annotations

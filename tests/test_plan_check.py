@@ -182,3 +182,23 @@ def test_the_runner_counts_unsafe_plans_of_an_unguarded_planner():
     assert summary.max_footprint_offset_m == pytest.approx(
         CAR.half_width + summary.lateral_error_max_m, abs=0.05
     )
+
+
+def test_a_blocked_road_stops_the_car_without_contact_and_names_the_obstacle(tmp_path):
+    """An obstacle wider than the road is valid input: the guarded MPC stops in front of it,
+    the run ends stalled, and the summary names the obstacle that blocked it."""
+    from experiments.comparison import run_planner
+    from experiments.scenario import load_scenario
+
+    scenario_file = tmp_path / "blocked.toml"
+    scenario_file.write_text(
+        'name = "blocked"\nstart_speed = 5.0\nhalf_width = 3.0\n'
+        '[[segment]]\nkind = "straight"\nlength = 150.0\n'
+        "[[obstacle]]\ns = 80.0\noffset = 1.5\nradius = 1.0\n"
+        "[[obstacle]]\ns = 30.0\noffset = 0.0\nradius = 3.2\n"
+    )
+    _, summary = run_planner(load_scenario(scenario_file), "nlp", time_limit=30.0)
+    assert summary.end_reason == "stalled"
+    assert summary.collisions == 0 and summary.unsafe_plans_driven == 0
+    assert summary.blocked_by == 2  # the 3.2 m circle across the 3 m half width
+    assert summary.min_obstacle_clearance_m > 0.25
