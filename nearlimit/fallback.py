@@ -83,12 +83,26 @@ def braking_plan(
     tc = np.minimum(t_rel, stop)
     sigma = v0 * tc - 0.5 * deceleration * tc**2
     speed = np.maximum(v0 - deceleration * t_rel, 0.0)
-    px, py = request.reference(sigma)
-    dx, dy = request.ref_x(sigma, 1), request.ref_y(sigma, 1)
-    heading = np.unwrap(np.arctan2(dy, dx))
     accel = np.where(t_rel[:-1] < stop, -deceleration, 0.0)
+    return plan_along_reference(request, sigma, speed, accel, model, status, message, states)
+
+
+def plan_along_reference(
+    request: PlanRequest,
+    sigma: np.ndarray,
+    speed: np.ndarray,
+    accel: np.ndarray,
+    model: str,
+    status: str,
+    message: str,
+    states: np.ndarray | None = None,
+) -> Plan:
+    """A fallback plan on the request's reference fit: positions and headings at the arc
+    lengths ``sigma`` (K+1,) m, with ``speed`` (K+1,) m/s and ``accel`` (K,) m/s^2."""
+    px, py = request.reference(sigma)
+    heading = np.unwrap(np.arctan2(request.ref_y(sigma, 1), request.ref_x(sigma, 1)))
     return Plan(
-        t=request.time + t_rel,
+        t=request.time + request.step * np.arange(request.steps + 1),
         xy=np.column_stack([px, py]),
         heading=heading,
         speed=speed,
@@ -138,24 +152,8 @@ def grip_braking(request: PlanRequest, substeps: int = 10) -> tuple[np.ndarray, 
 def grip_braking_plan(request: PlanRequest, model: str, status: str, message: str) -> Plan:
     """A plan that brakes as :func:`grip_braking` along the reference fit."""
     sigma, speed = grip_braking(request)
-    px, py = request.reference(sigma)
-    heading = np.unwrap(np.arctan2(request.ref_y(sigma, 1), request.ref_x(sigma, 1)))
-    return Plan(
-        t=request.time + request.step * np.arange(request.steps + 1),
-        xy=np.column_stack([px, py]),
-        heading=heading,
-        speed=speed,
-        accel=np.diff(speed) / request.step,
-        sigma=sigma,
-        states=np.zeros((request.steps + 1, 0)),
-        controls=np.zeros((request.steps, 0)),
-        model=model,
-        success=False,
-        status=status,
-        fallback=True,
-        message=message,
-        s0=request.s0,
-    )
+    accel = np.diff(speed) / request.step
+    return plan_along_reference(request, sigma, speed, accel, model, status, message)
 
 
 def fallback_plan(
