@@ -41,6 +41,7 @@ from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
 
 logger = logging.getLogger(__name__)
 
+STANDING_SPEED = 1.0  # m/s, below this a car braking in an emergency is taken as stopped
 CHECK_MARGIN = 0.25  # m, the guard's plans keep this from obstacles and the road's edges: the
 # car tracks a swerve within about that (measured: with 0, 1 of 14 runs touched an obstacle
 # while driving only plans that had passed)
@@ -116,13 +117,15 @@ class SafetyGuard:
 
     def _alternatives(self, request: PlanRequest):
         """(name, plan) of each other start, every one from the state before the first solve.
-        While the guard is braking (its last plan was an emergency plan), only the cold start
-        is tried: in front of a blocked road every start fails at every replanning, and the
-        others cost four solves each time for nothing."""
+        When the car has been brought almost to a stop by emergency plans (its last plan was
+        one, and it is slower than ``STANDING_SPEED``), only the cold start is tried: in front of
+        a blocked road every start fails at every replanning, and the others cost four solves
+        each time for nothing. (Cutting them as soon as the guard brakes, at any speed, left
+        nlp stalled on paper-obstacles: 118 emergency plans instead of 50.)"""
         start = self.planner.snapshot()
         self.planner.reset()
         yield "cold start", self.planner.plan(request)
-        if self._braking:
+        if self._braking and request.v0 < STANDING_SPEED:
             return
         if request.obstacles:
             self.planner.restore(start)
