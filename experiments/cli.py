@@ -13,6 +13,12 @@ logger = logging.getLogger("nearlimit")
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.fits:
+        from experiments.reference_fits import fit_table
+
+        print("worst distance between the reference fit and the paper's path, every horizon")
+        print(fit_table())
+        return 0
     from experiments.bench import bench_plant
 
     plant = bench_plant(sim_seconds=args.sim_seconds, repeats=args.repeats)
@@ -482,6 +488,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--sim-seconds", type=float, default=60.0, help="simulated lap length, s")
     bench.add_argument("--repeats", type=int, default=5, help="repeats (the median is reported)")
     bench.add_argument("--plant-only", action="store_true", help="skip the planner benchmarks")
+    bench.add_argument(
+        "--fits",
+        action="store_true",
+        help="only the reference-fit table: the paper's quintic against our spline (README)",
+    )
     bench.add_argument(
         "--scp-sweep",
         action="store_true",

@@ -5,8 +5,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from experiments.reference_fits import worst_fit_error
 from nearlimit.envelope import paper_envelope
-from nearlimit.horizon import GRAVITY, HorizonConfig, extended_position, prepare_request
+from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
 from nearlimit.obstacles import CircleObstacle, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 
@@ -21,16 +22,7 @@ def _state_on_path(path, s, speed, offset=0.0):
 
 
 def _worst_fit_error(config, speed):
-    worst = 0.0
-    for s0 in np.arange(0.0, PATH.length, 2.0):
-        request = prepare_request(
-            _state_on_path(PATH, s0, speed), PATH, ENVELOPE, 1.0, s_hint=s0, config=config
-        )
-        sigma = np.linspace(0.0, speed * config.horizon, 200)
-        px, py = request.reference(sigma)
-        truth = extended_position(PATH, request.s0 + sigma)
-        worst = max(worst, float(np.max(np.hypot(px - truth[:, 0], py - truth[:, 1]))))
-    return worst
+    return worst_fit_error(PATH, config, speed)
 
 
 @pytest.mark.parametrize("speed", [5.0, 10.0, 20.0, 30.0])
