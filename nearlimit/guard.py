@@ -65,8 +65,8 @@ def along(plan: Plan, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Positions (n, 2) and course angles (n,) at ``distance`` (n,) m along ``plan``'s
     positions from its first, continued straight past its end."""
     step = np.diff(plan.xy, axis=0)
-    length = np.hypot(step[:, 0], step[:, 1])
-    cumulative = np.concatenate([[0.0], np.cumsum(length)])
+    cumulative = _travelled(plan)
+    length = np.diff(cumulative)
     heading = np.where(length > 1e-6, np.arctan2(step[:, 1], step[:, 0]), plan.heading[:-1])
     inside = np.minimum(distance, cumulative[-1])
     xy = np.column_stack(
