@@ -2,7 +2,7 @@
 
 Holds: ``scenario`` (scenario files, built-ins in ``scenarios/``), ``planners`` (planners and
 controllers by name), ``setup`` (the closed loop's switches), ``comparison`` (running planners
-on a scenario), ``tables`` (the printed tables), ``ablation``, ``bench``, ``plots``,
+on a scenario), ``tables`` (the printed tables), ``ablation``, ``bench``, ``reference_fits`` (the reference-fit table), ``plots``,
 ``envelope_figures``, ``random_scenario`` (random scenario files), ``random_eval`` (planners
 on many random scenarios) and ``cli``.
 
