@@ -1,10 +1,10 @@
 """Scenarios, comparisons, the paper's experiments, benchmarks and the ``nearlimit`` command line.
 
-Holds: ``scenario`` (scenario files, built-ins in ``scenarios/``), ``planners`` (planners and
-controllers by name), ``setup`` (the closed loop's switches), ``comparison`` (running planners
-on a scenario), ``tables`` (the printed tables), ``ablation``, ``bench``, ``reference_fits`` (the reference-fit table), ``plots``,
-``envelope_figures``, ``random_scenario`` (random scenario files), ``random_eval`` (planners
-on many random scenarios) and ``cli``.
+Holds: ``scenario`` (scenario files, built-ins in ``scenarios/``), ``planners`` (planners by
+name), ``setup`` (the closed loop's switches), ``comparison`` (running planners on a
+scenario), ``tables`` (the printed tables), ``ablation``, ``bench``, ``reference_fits`` (the
+reference-fit table), ``plots``, ``envelope_figures``, ``random_scenario`` (random scenario
+files), ``random_eval`` (planners on many random scenarios) and ``cli``.
 
 May import: everything.
 """
