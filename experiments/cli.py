@@ -5,11 +5,24 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import sys
 from dataclasses import asdict
 from pathlib import Path
 
 logger = logging.getLogger("nearlimit")
+
+
+def _strict_json(value):
+    """``value`` with every NaN or infinite float replaced by None (JSON's null), so that strict
+    JSON parsers read the report (a converged planner has no cost gap to itself)."""
+    if isinstance(value, dict):
+        return {key: _strict_json(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_strict_json(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -60,7 +73,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                 f"{row['trust_weight']:13g}{row['iterations']:11d}{row['median_ms']:10.1f}{row['cost_gap_median']:10.2%}"
             )
     if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=2))
+        Path(args.json).write_text(json.dumps(_strict_json(report), indent=2, allow_nan=False))
         print(f"wrote {args.json}")
     return 0
 

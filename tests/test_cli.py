@@ -102,3 +102,12 @@ def test_one_default_controller_everywhere():
     np.testing.assert_array_equal(by_default, steering(named(DEFAULT_CONTROLLER)))
     other = "paper" if DEFAULT_CONTROLLER != "paper" else "stanley"
     assert not np.array_equal(by_default, steering(named(other)))
+
+
+def test_the_benchmark_report_is_strict_json():
+    """NaN (a converged planner's cost gap to itself) is written as null."""
+    from experiments.cli import _strict_json
+
+    report = {"planners": {"nlp-converged": {"cost_gap_median": float("nan"), "p95_ms": 4.0}}}
+    text = json.dumps(_strict_json(report), allow_nan=False)
+    assert json.loads(text)["planners"]["nlp-converged"] == {"cost_gap_median": None, "p95_ms": 4.0}
