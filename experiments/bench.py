@@ -105,7 +105,14 @@ def record_requests(per_scenario: int = 120) -> list[RecordedRequest]:
         for _ in range(per_scenario):
             recorded.append(RecordedRequest(name, t, tuple(float(v) for v in state), s_hint))
             request = prepare_request(
-                state, scenario.path, envelope, scenario.mu, placed, time=t, s_hint=s_hint
+                state,
+                scenario.path,
+                envelope,
+                scenario.mu,
+                placed,
+                time=t,
+                s_hint=s_hint,
+                road_half_width=scenario.half_width,
             )
             plan = planner.plan(request)
             t, s_hint = t + 0.1, request.s0
@@ -144,6 +151,7 @@ def rebuild_requests(recorded: list[RecordedRequest]):
                 placed,
                 time=row.time,
                 s_hint=row.s_hint,
+                road_half_width=scenario.half_width,
             )
         )
     return requests
@@ -178,7 +186,7 @@ def bench_planners(
     envelope = identified_envelope()
     plans = {}
     for name in dict.fromkeys([*names, *(REFERENCE_OF[n] for n in names if n in REFERENCE_OF)]):
-        planner = make_planner(name, envelope, stall_escape=False)
+        planner = make_planner(name, envelope, stall_escape=False, safety_guard=False)
         out, previous = [], None
         for request in requests:
             if previous is not None and (request.time <= previous.time):

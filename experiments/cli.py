@@ -143,7 +143,7 @@ def _rerun_path(args: argparse.Namespace, planner_name: str, several: bool) -> P
 
 
 def _setup(args: argparse.Namespace):
-    """The closed-loop :class:`~experiments.comparison.Setup` the run options ask for."""
+    """The closed-loop :class:`~experiments.setup.Setup` the run options ask for."""
     from experiments.setup import Setup
 
     return Setup(

@@ -1,5 +1,5 @@
-"""Planners and low-level controllers by name, as the command line and the experiments know
-them (docs/design.md "Planner interface")."""
+"""Planners by name, as the command line and the experiments know them (docs/design.md
+"Planner interface"); the low-level controllers by name are in :mod:`controllers.by_name`."""
 
 from __future__ import annotations
 
@@ -36,33 +36,32 @@ def make_planner(
 ) -> Planner:
     """A planner by its command-line name; ``qss-tracker`` needs the scenario (its path).
     ``stage_speed_bounds`` turns on the per-stage v_max of the MPC planners (pitfall 4);
-    ``stall_escape`` wraps them in :class:`nearlimit.escape.StallEscape`; ``car`` is the
-    kinematic bicycle's geometry (default: the simulated car's); ``safety_guard`` wraps them in
+    ``stall_escape`` wraps them in :class:`nearlimit.escape.StallEscape`; ``car`` is the car
+    the planners see (the bicycle's geometry, the road corridor's inset, the guard's footprint;
+    default: the simulated car's); ``safety_guard`` wraps them in
     :class:`nearlimit.guard.SafetyGuard` (needs the scenario: its path and half width)."""
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
+    if scenario is None and (name == "qss-tracker" or safety_guard):
+        raise UnknownPlannerError(
+            f"planner {name!r} needs the scenario: the qss-tracker follows its path, the safety "
+            "guard checks plans against its road (pass safety_guard=False for a bare planner)"
+        )
+    car = car or car_geometry(VehicleParams())
     if name == "qss-tracker":
-        if scenario is None:
-            raise UnknownPlannerError(
-                "planner 'qss-tracker' needs the scenario (it follows the reference path itself)"
-            )
         from planner_qss import QssTracker
 
         return QssTracker(scenario.path, envelope.scaled(scenario.mu), name=name)
     if name == "scp":
         from planner_convex import ScpPlanner, ScpSettings
 
-        settings = ScpSettings(
-            stage_speed_bounds=stage_speed_bounds, car=car or car_geometry(VehicleParams())
-        )
+        settings = ScpSettings(stage_speed_bounds=stage_speed_bounds, car=car)
         planner = ScpPlanner(gamma=envelope.gamma, horizon=horizon, settings=settings, name=name)
     else:
         from planner_nlp import NlpPlanner, NlpSettings
 
         model, mode = AVAILABLE[name]
-        settings = NlpSettings(
-            stage_speed_bounds=stage_speed_bounds, car=car or car_geometry(VehicleParams())
-        )
+        settings = NlpSettings(stage_speed_bounds=stage_speed_bounds, car=car)
         planner = NlpPlanner(
             model=model,
             mode=mode,
@@ -71,14 +70,11 @@ def make_planner(
             settings=settings,
             name=name,
         )
-    car = car or car_geometry(VehicleParams())
     if stall_escape:
         from nearlimit.escape import StallEscape
 
         planner = StallEscape(planner)
     if safety_guard:
-        if scenario is None:
-            raise UnknownPlannerError("the safety guard needs the scenario (path and half width)")
         from nearlimit.guard import SafetyGuard
 
         planner = SafetyGuard(planner, scenario.path, scenario.half_width, car)

@@ -65,7 +65,6 @@ CLEAR_END = 20.0  # m, nor in the last CLEAR_END m
 PATH_SPEED = (3.0, 10.0)  # m/s, obstacles moving along the path
 DRIFT_SPEED = (0.5, 2.0)  # m/s, drifting obstacles' speed along the straight's tangent
 GUARANTEE_TIME = 60.0  # s, moving obstacles keep the gap at least this long
-MIN_GAP = 2.8  # m, free width the obstacles leave on each side of the band
 MIN_SEPARATION = 15.0  # m, least distance between non-neighbouring parts of the path
 NEIGHBOUR_ARC = 50.0  # m, parts of the path closer than this along it are neighbours
 SAMPLE_STEP = 2.0  # m, sample spacing of the self-approach check
@@ -142,7 +141,7 @@ def _clear_extension(path: ReferencePath) -> float:
     return max(first - SAMPLE_STEP, 0.0)
 
 
-def _straights(tables: list[dict], path: ReferencePath) -> list[tuple[float, float]]:
+def _straights(tables: list[dict]) -> list[tuple[float, float]]:
     """(start, end) arc lengths of the path's straight segments, m."""
     spans, start = [], 0.0
     for table in tables:
@@ -218,7 +217,7 @@ def random_scenario(seed: int, moving: bool = False) -> dict:
         )
 
     if moving:
-        straights = _straights(tables, path)
+        straights = _straights(tables)
         extension = _clear_extension(path)
         movers = max(1, round(count / 3))
         for index in sorted(int(i) for i in rng.choice(count, movers, replace=False)):

@@ -115,14 +115,14 @@ class SafetyGuard:
             plan, self.path, self.half_width, request.obstacle_circles, self.car, self.margin
         )
 
-    def _alternatives(self, request: PlanRequest):
+    def _alternatives(self, request: PlanRequest, start: object):
         """(name, plan) of each other start, every one from the state before the first solve.
         When the car has been brought almost to a stop by emergency plans (its last plan was
         one, and it is slower than ``STANDING_SPEED``), only the cold start is tried: in front of
         a blocked road every start fails at every replanning, and the others cost four solves
         each time for nothing. (Cutting them as soon as the guard brakes, at any speed, left
-        nlp stalled on paper-obstacles: 118 emergency plans instead of 50.)"""
-        start = self.planner.snapshot()
+        nlp stalled on paper-obstacles: 118 emergency plans instead of 50.) ``start`` is the
+        planner's snapshot from before the first solve."""
         self.planner.reset()
         yield "cold start", self.planner.plan(request)
         if self._braking and request.v0 < STANDING_SPEED:
@@ -147,7 +147,7 @@ class SafetyGuard:
         rejected = [(first, verdict.reason)]
         best: tuple[Plan, object] | None = None
         self.planner.restore(before)
-        for name, candidate in self._alternatives(request):
+        for name, candidate in self._alternatives(request, before):
             result = self.check(candidate, request)
             if not result.safe:
                 rejected.append((candidate, f"{name}: {result.reason}"))

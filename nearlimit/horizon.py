@@ -120,9 +120,16 @@ def _within(
     its placed s, or, moving, where it will be at the horizon's end."""
     if lo <= placed.s <= hi:
         return True
-    if not placed.obstacle.moving:
+    obstacle = placed.obstacle
+    if not obstacle.moving:
         return False
-    s_end, _ = path.project(placed.obstacle.centre_at(time + horizon))
+    if (
+        obstacle.along is not None
+    ):  # its arc length is known: no search that could take a wrong branch
+        s_end = obstacle.along.s + obstacle.along.speed * (time + horizon)
+    else:
+        reach = np.hypot(obstacle.vx, obstacle.vy) * (time + horizon) + 25.0
+        s_end, _ = path.project(obstacle.centre_at(time + horizon), s_hint=placed.s, window=reach)
     return lo <= float(s_end) <= hi or (placed.s - lo) * (float(s_end) - lo) < 0
 
 

@@ -74,14 +74,6 @@ class CircleObstacle:
         t = np.asarray(t, dtype=float)
         return np.stack([self.x + self.vx * t, self.y + self.vy * t], axis=-1)
 
-    def at(self, t: float) -> CircleObstacle:
-        """The obstacle as it stands at time t: its centre then, the same motion after."""
-        x, y = (float(c) for c in self.centre_at(t))
-        along = self.along
-        if along is not None:
-            along = PathMotion(along.path, along.s + along.speed * t, along.offset, along.speed)
-        return CircleObstacle(x, y, self.radius, self.vx, self.vy, along)
-
 
 _CAR = CarGeometry()  # the default car (nearlimit.car)
 
@@ -184,24 +176,6 @@ def _parabola(
     c2 = lin_y - 2 * q_yy * oy - q_xy * ox
     coefficients = tuple(float(v) for v in (c0, c1, c2, q_xx, q_xy, q_yy))
     return Parabola(coefficients, centre, axis_heading, side, eta_v, a, half_length)
-
-
-def turned(parabola: Parabola, axis_heading: float) -> Parabola:
-    """The same parabola (vertex offset, width, side) with its axis turned to ``axis_heading``.
-
-    The containment guarantee of the module docstring holds for any axis, for a car heading
-    within the tolerance of that axis. Around a tight curve the planner gives each stage the
-    parabola whose axis is the path's tangent at that stage: the road there looks straight
-    to the obstacle, instead of running into the obstacle's unbounded region.
-    """
-    return _parabola(
-        parabola.centre,
-        float(axis_heading),
-        parabola.side,
-        parabola.vertex_offset,
-        parabola.width_coefficient,
-        parabola.half_length,
-    )
 
 
 def widened(parabola: Parabola, width_coefficient: float) -> Parabola:

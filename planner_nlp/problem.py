@@ -209,12 +209,13 @@ def pack_parameters(
 
     ``v_max`` (K,) is the speed target of each stage (default: the request's single v_max).
     The road corridor (:func:`nearlimit.corridor.road_corridor`, ``road_inset`` m inside the
-    road's edges) is linearized at ``sigma``, or at the request's s0 for every stage without it.
+    road's edges) is linearized at the closest reference points of the guess's ``positions``
+    (K+1, 2), else at ``sigma``, else at the request's s0 for every stage.
 
     ``sigma`` (K+1,) is the predicted arc length of each state (warm start or first guess):
     with it, stage k sees obstacle j only within ``window`` m of it (:func:`obstacle_mask`)
     and gets its parabola turned to the reference's tangent at sigma_{k+1}
-    (:func:`nearlimit.obstacles.turned`). Without it every stage sees every obstacle as given.
+    (:func:`nearlimit.obstacles.moved`). Without it every stage sees every obstacle as given.
     """
     x = request.state
     if model == "double-integrator":
