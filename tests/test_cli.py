@@ -111,3 +111,16 @@ def test_the_benchmark_report_is_strict_json():
     report = {"planners": {"nlp-converged": {"cost_gap_median": float("nan"), "p95_ms": 4.0}}}
     text = json.dumps(_strict_json(report), allow_nan=False)
     assert json.loads(text)["planners"]["nlp-converged"] == {"cost_gap_median": None, "p95_ms": 4.0}
+
+
+def test_a_guarded_planner_needs_its_scenario_and_a_bare_one_does_not():
+    """The benchmark builds bare planners (no scenario); asking for the guard without one is
+    a clear error raised before anything is built."""
+    from experiments.planners import UnknownPlannerError, make_planner
+    from nearlimit.envelope import identified_envelope
+
+    envelope = identified_envelope()
+    with pytest.raises(UnknownPlannerError, match="needs the scenario"):
+        make_planner("scp", envelope)
+    bare = make_planner("scp", envelope, stall_escape=False, safety_guard=False)
+    assert bare.name == "scp" and not hasattr(bare, "planner")
