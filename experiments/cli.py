@@ -376,6 +376,28 @@ def _cmd_scenario_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _friction(text: str) -> float:
+    """A road friction in (0, 2], as a scenario's own mu."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not 0 < value <= 2.0:
+        raise argparse.ArgumentTypeError(f"must be a road friction in (0, 2], got {value}")
+    return value
+
+
+def _workers(text: str) -> int:
+    """A number of worker processes, >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {value}")
+    return value
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -547,11 +569,15 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--moving", choices=("no", "yes", "both"), default="both", help="moving obstacles"
     )
-    evaluate.add_argument("--mu", type=float, nargs="+", default=[1.0], help="road frictions")
+    evaluate.add_argument("--mu", type=_friction, nargs="+", default=[1.0], help="road frictions")
     evaluate.add_argument(
-        "--planners", nargs="+", default=["nlp", "scp", "kinematic"], help="planner names"
+        "--planners",
+        nargs="+",
+        choices=list(AVAILABLE),
+        default=["nlp", "scp", "kinematic"],
+        help="planner names",
     )
-    evaluate.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    evaluate.add_argument("--workers", type=_workers, default=2, help="processes (default 2)")
     evaluate.add_argument("--out", default="out/evaluate", help="directory for the tables")
     evaluate.set_defaults(func=_cmd_scenario_evaluate)
     random = scenario_sub.add_parser(

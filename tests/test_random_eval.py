@@ -30,3 +30,16 @@ def test_seed_ranges():
     for bad in ("a-b", "-2", ""):
         with pytest.raises(argparse.ArgumentTypeError):
             _seeds(bad)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["--mu", "0"], ["--mu", "3"], ["--planners", "no-such-planner"], ["--workers", "0"]],
+)
+def test_evaluate_refuses_bad_options_with_a_message(args, capsys):
+    from experiments.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["scenario", "evaluate", "1", *args])
+    assert stop.value.code == 2
+    assert f"argument {args[0]}" in capsys.readouterr().err
