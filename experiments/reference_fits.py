@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from nearlimit.envelope import paper_envelope
-from nearlimit.horizon import HorizonConfig, extended_position, prepare_request
+from nearlimit.horizon import HorizonConfig, prepare_request
 from nearlimit.path import ReferencePath, paper_path
 
 PAPER_FIT = HorizonConfig(reference="poly", window="paper", kappa_source="fit")
@@ -26,7 +26,7 @@ def worst_fit_error(path: ReferencePath, config: HorizonConfig, speed: float) ->
         request = prepare_request(state, path, envelope, 1.0, s_hint=s0, config=config)
         sigma = np.linspace(0.0, speed * config.horizon, 200)
         px, py = request.reference(sigma)
-        truth = extended_position(path, request.s0 + sigma)
+        truth = path.extended_offset_point(request.s0 + sigma)
         worst = max(worst, float(np.max(np.hypot(px - truth[:, 0], py - truth[:, 1]))))
     return worst
 

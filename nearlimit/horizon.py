@@ -79,20 +79,6 @@ class HorizonConfig:
             )
 
 
-def extended_position(path: ReferencePath, s) -> np.ndarray:
-    """Path position at s, continued straight beyond both ends, (..., 2) m."""
-    s = np.asarray(s, dtype=float)
-    inside = path.position(s)
-    before = np.minimum(s, 0.0)
-    after = np.maximum(s - path.length, 0.0)
-    h0, h1 = path.heading[0], path.heading[-1]
-    return (
-        inside
-        + before[..., None] * np.array([np.cos(h0), np.sin(h0)])
-        + after[..., None] * np.array([np.cos(h1), np.sin(h1)])
-    )
-
-
 def reference_curvature(
     ref_x: PiecewisePolynomial, ref_y: PiecewisePolynomial, sigma
 ) -> np.ndarray:
@@ -175,7 +161,7 @@ def prepare_request(
         max(int(np.ceil((window[1] - window[0]) / config.fit_spacing)), 4 * config.fit_order) + 1
     )
     sigma_fit = np.linspace(window[0], window[1], n_fit)
-    xy_fit = extended_position(path, s0 + sigma_fit)
+    xy_fit = path.extended_offset_point(s0 + sigma_fit)
     if config.reference == "poly":
         ref_x = fit_polynomial(sigma_fit, xy_fit[:, 0], config.fit_order)
         ref_y = fit_polynomial(sigma_fit, xy_fit[:, 1], config.fit_order)

@@ -39,16 +39,7 @@ class PathMotion:
     def centre_at(self, t) -> np.ndarray:
         """Centres at times t (s), shape t.shape + (2,), m."""
         s = self.s + self.speed * np.asarray(t, dtype=float)
-        return _extended_offset_point(self.path, s, self.offset)
-
-
-def _extended_offset_point(path: ReferencePath, s, offset: float) -> np.ndarray:
-    """``path.offset_point`` continued straight past the path's ends."""
-    inside = np.clip(s, 0.0, path.length)
-    heading = path.heading_at(inside)
-    beyond = (np.asarray(s) - inside)[..., None]
-    tangent = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
-    return path.offset_point(inside, np.full(np.shape(inside), offset)) + beyond * tangent
+        return self.path.extended_offset_point(s, self.offset)
 
 
 @dataclass(frozen=True)

@@ -313,6 +313,17 @@ class ReferencePath:
             return s_out[0], e_out[0]
         return s_out, e_out
 
+    def extended_offset_point(self, s, lateral=0.0) -> np.ndarray:
+        """:meth:`offset_point` with the path continued straight beyond both ends (along its
+        first and last headings), (..., 2) m: where a horizon or an obstacle moving along the
+        path goes past the path's end."""
+        s = np.asarray(s, dtype=float)
+        inside = np.clip(s, 0.0, self.length)
+        heading = self.heading_at(inside)
+        tangent = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+        across = np.broadcast_to(np.asarray(lateral, dtype=float), inside.shape)
+        return self.offset_point(inside, across) + (s - inside)[..., None] * tangent
+
     def offset_point(self, s, lateral) -> np.ndarray:
         """The point at arc length s shifted by ``lateral`` m to the left of the path, (..., 2)."""
         h = self.heading_at(s)

@@ -60,11 +60,8 @@ class QssTracker:
             s_list.append(s)
             v_list.append(v)
         s_arr, speed = np.array(s_list), np.array(v_list)
-        extra = np.maximum(s_arr - self.path.length, 0.0)
         heading = self.path.heading_at(s_arr)
-        xy = self.path.position(s_arr) + extra[:, None] * np.column_stack(
-            [np.cos(heading), np.sin(heading)]
-        )
+        xy = self.path.extended_offset_point(s_arr)
         message = "qss-tracker ignores obstacles" if request.obstacles else ""
         return Plan(
             t=request.time + request.step * np.arange(request.steps + 1),

@@ -147,3 +147,17 @@ def test_a_degenerate_smoothing_spline_falls_back_to_the_interpolating_one():
     assert chord <= path.length <= 1.01 * chord
     _, offset = path.project(points)
     assert np.max(np.abs(offset)) < 1e-3  # it interpolates the points
+
+
+def test_extended_offset_point_continues_straight_past_both_ends():
+    """A quarter circle of R = 10 from the origin heading +x: past its end the path goes on
+    straight along +y from (10, 10); before its start along -x; offsets to the left."""
+    path = ReferencePath.from_segments([Arc(10.0, np.pi / 2)])
+    end = path.length
+    np.testing.assert_allclose(path.extended_offset_point(end + 5.0), [10.0, 15.0], atol=1e-3)
+    np.testing.assert_allclose(path.extended_offset_point(end + 5.0, 1.0), [9.0, 15.0], atol=1e-3)
+    np.testing.assert_allclose(path.extended_offset_point(-4.0, -2.0), [-4.0, -2.0], atol=1e-3)
+    inside = np.array([2.0, 7.5])
+    np.testing.assert_allclose(
+        path.extended_offset_point(inside, 0.5), path.offset_point(inside, [0.5, 0.5]), atol=1e-12
+    )
