@@ -10,6 +10,7 @@ from closed_loop.car import car_geometry
 from closed_loop.runner import RunResult
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.obstacles import footprint_clearance
+from nearlimit.plan_check import footprint_offsets
 from nearlimit.qss import qss_profile
 from sim.vehicle import VehicleParams
 
@@ -70,15 +71,13 @@ def obstacle_clearances(result: RunResult, vehicle: VehicleParams) -> np.ndarray
     return np.column_stack(columns)
 
 
-def footprint_offsets(result: RunResult, vehicle: VehicleParams) -> np.ndarray:
+def trace_footprint_offsets(result: RunResult, vehicle: VehicleParams) -> np.ndarray:
     """(steps,) the largest lateral offset of the footprint's corners from the path, m."""
     trace = result.trace
     if not trace.rows:
         return np.zeros(0)
-    car = car_geometry(vehicle)
     relative = trace.column("psi") - result.path.heading_at(trace.column("s"))
-    across = np.abs(car.half_length * np.sin(relative)) + car.half_width * np.abs(np.cos(relative))
-    return np.abs(trace.column("lateral_error")) + across
+    return footprint_offsets(trace.column("lateral_error"), relative, car_geometry(vehicle))
 
 
 def departures(offsets: np.ndarray, half_width: float) -> int:
@@ -111,7 +110,7 @@ def summarize(
     xy = np.column_stack([trace.column("x"), trace.column("y")])
     distance = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
     clearances = obstacle_clearances(result, vehicle)
-    offsets = footprint_offsets(result, vehicle)
+    offsets = trace_footprint_offsets(result, vehicle)
     qss = qss_profile(result.path, envelope.scaled(mu), start_speed)
     finished = result.end_reason == "finished"
     times = result.solve_times * 1e3 if result.plans else np.zeros(1)

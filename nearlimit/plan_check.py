@@ -72,8 +72,16 @@ def corner_offsets(
     """(n,) the largest |lateral offset| of the footprint's four corners from ``path``, m.
     ``s_hint`` (n,) m: each sample's expected arc length (the plan's s0 + sigma there)."""
     s, lateral = path.project(xy, s_hint=s_hint, window=PROJECTION_WINDOW)
-    relative = course - path.heading_at(s)
-    across = np.abs(car.half_length * np.sin(relative)) + car.half_width * np.abs(np.cos(relative))
+    return footprint_offsets(lateral, course - path.heading_at(s), car)
+
+
+def footprint_offsets(lateral, relative_heading, car: CarGeometry) -> np.ndarray:
+    """The farthest corner's |offset| from the path, m: the centre's ``lateral`` offset (m)
+    plus the half extent across the path of the footprint turned by ``relative_heading`` (rad)
+    from the path's tangent (arrays broadcast)."""
+    across = np.abs(car.half_length * np.sin(relative_heading)) + car.half_width * np.abs(
+        np.cos(relative_heading)
+    )
     return np.abs(lateral) + across
 
 
