@@ -387,25 +387,25 @@ def _friction(text: str) -> float:
     return value
 
 
-def _workers(text: str) -> int:
-    """A number of worker processes, >= 1."""
+def _whole_number(text: str, minimum: int) -> int:
+    """``text`` as a whole number >= ``minimum``, else argparse's error naming the value."""
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {value}")
+        raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
     return value
+
+
+def _workers(text: str) -> int:
+    """A number of worker processes, >= 1."""
+    return _whole_number(text, 1)
 
 
 def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
-    return value
+    """A random seed, >= 0."""
+    return _whole_number(text, 0)
 
 
 def _add_run_options(parser: argparse.ArgumentParser) -> None:

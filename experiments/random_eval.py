@@ -17,10 +17,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from statistics import median
 
-from experiments.comparison import resolve_envelope, run_planner
+from experiments.comparison import run_planner
 from experiments.random_scenario import random_scenario, write_scenario_toml
 from experiments.scenario import load_scenario
-from nearlimit.qss import qss_profile
 
 
 @dataclass(frozen=True)
@@ -65,9 +64,7 @@ def run_cell(cell: Cell) -> CellResult:
             write_scenario_toml(data, path)
             scenario = replace(load_scenario(path), mu=cell.mu)
         _, summary = run_planner(scenario, cell.planner)
-        envelope = resolve_envelope("identified").scaled(cell.mu)
-        qss = qss_profile(scenario.path, envelope, scenario.start_speed)
-        qss_mean = scenario.path.length / qss.lap_time
+        qss_mean = scenario.path.length / summary.qss_lap_time_s  # the summary's QSS at cell.mu
         ratio = summary.mean_speed_mps / qss_mean if summary.finished else None
         return CellResult(
             cell,

@@ -29,11 +29,14 @@ def stage_centres(request: PlanRequest, slots: int) -> list[np.ndarray | None]:
     return centres + [None] * (len(request.obstacles[:slots]) - len(centres))
 
 
-def stage_obstacle_sigma(request: PlanRequest, slots: int) -> np.ndarray:
+def stage_obstacle_sigma(
+    request: PlanRequest, slots: int, centres: list[np.ndarray | None] | None = None
+) -> np.ndarray:
     """(K, slots) each obstacle's arc length relative to s0 at the time of each state k = 1..K
-    (m): where it stands, moved along the path tangent at it by its predicted displacement."""
+    (m): where it stands, moved along the path tangent at it by its predicted displacement.
+    ``centres`` is :func:`stage_centres` of the request when the caller has it already."""
     sigma = np.full((request.steps, slots), np.inf)
-    centres = stage_centres(request, slots)
+    centres = stage_centres(request, slots) if centres is None else centres
     for j, obstacle_sigma in enumerate(request.obstacle_sigma[:slots]):
         sigma[:, j] = obstacle_sigma
         if centres[j] is not None:
@@ -55,11 +58,17 @@ def obstacle_windows(request: PlanRequest, slots: int, window: float) -> np.ndar
     return np.maximum(window, np.array(reach + [0.0] * (slots - len(reach))))
 
 
-def obstacle_mask(request: PlanRequest, sigma: np.ndarray, slots: int, window: float) -> np.ndarray:
+def obstacle_mask(
+    request: PlanRequest,
+    sigma: np.ndarray,
+    slots: int,
+    window: float,
+    centres: list[np.ndarray | None] | None = None,
+) -> np.ndarray:
     """(K, slots): 1 where the predicted sigma of state k + 1 (sigma is (K+1,), m) is within
     the obstacle's window (:func:`obstacle_windows`) of obstacle j's sigma at that time, else
-    0 (and 0 for unused slots)."""
-    distance = np.abs(sigma[1:, None] - stage_obstacle_sigma(request, slots))
+    0 (and 0 for unused slots). ``centres`` as :func:`stage_obstacle_sigma`."""
+    distance = np.abs(sigma[1:, None] - stage_obstacle_sigma(request, slots, centres))
     return (distance <= obstacle_windows(request, slots, window)[None, :]).astype(float)
 
 
@@ -81,9 +90,9 @@ def stage_parabolas(
         for j, o in enumerate(obstacles):
             coefficients[:, j] = o.coefficients
         return coefficients, mask
-    mask = obstacle_mask(request, sigma, slots, window)
-    heading = np.arctan2(request.ref_y(sigma[1:], 1), request.ref_x(sigma[1:], 1))
     centres = stage_centres(request, slots)
+    mask = obstacle_mask(request, sigma, slots, window, centres)
+    heading = np.arctan2(request.ref_y(sigma[1:], 1), request.ref_x(sigma[1:], 1))
     for j, o in enumerate(obstacles):
         for k in range(steps):
             centre = o.centre if centres[j] is None else centres[j][k]

@@ -28,7 +28,7 @@ import cvxpy as cp
 import numpy as np
 
 from nearlimit.car import CarGeometry
-from nearlimit.corridor import road_corridor
+from nearlimit.corridor import ROAD_MARGIN, corridor_inset, road_corridor
 from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds, stage_speed_profile
@@ -57,7 +57,7 @@ class ScpSettings:
     stage_speed_factor: float = 0.95  # share of sqrt(a_lat / kappa) they allow, as planner_nlp
     weights: MpcWeights = field(default_factory=MpcWeights)  # eq. (13), as planner_nlp
     car: CarGeometry = field(default_factory=CarGeometry)  # its half width sets the corridor
-    road_margin: float = 0.3  # m, the CoG corridor keeps this beyond the car's half width
+    road_margin: float = ROAD_MARGIN  # m, the CoG corridor keeps this beyond the car's half width
     fallback_deceleration: float = 6.0  # m/s^2
 
 
@@ -187,7 +187,7 @@ class ScpPlanner:
     @property
     def road_inset(self) -> float:
         """m, how far inside the road's edges the centre of gravity is kept."""
-        return self.settings.car.half_width + self.settings.road_margin
+        return corridor_inset(self.settings.car, self.settings.road_margin)
 
     def road_slack(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
         """(K,) m: how far each stage's centre of gravity is beyond the corridor, linearized

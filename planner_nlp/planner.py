@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from nearlimit.car import CarGeometry
+from nearlimit.corridor import ROAD_MARGIN, corridor_inset
 from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds
@@ -77,7 +78,7 @@ class NlpSettings:
     # guess's speeds or the stage targets, the lower (beyond the paper: without it the bicycle
     # plans swerves the car cannot drive)
     car: CarGeometry = field(default_factory=CarGeometry)  # the bicycle's l_f, l_r, steering limit
-    road_margin: float = 0.3  # m, the CoG corridor keeps this beyond the car's half width
+    road_margin: float = ROAD_MARGIN  # m, the CoG corridor keeps this beyond the car's half width
     fallback_deceleration: float = 6.0  # m/s^2, braking plan when nothing else is left
     weights: MpcWeights = field(default_factory=MpcWeights)
 
@@ -299,7 +300,7 @@ class NlpPlanner:
                 sigma,
                 self.settings.obstacle_window,
                 v_max,
-                self.settings.car.half_width + self.settings.road_margin,
+                corridor_inset(self.settings.car, self.settings.road_margin),
                 guess_states[:, :2],
             )
             if shifted is None:
