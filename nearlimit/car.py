@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class CarGeometry:
@@ -32,3 +34,9 @@ class CarGeometry:
     def wheelbase(self) -> float:
         """m, l_f + l_r."""
         return self.cg_to_front + self.cg_to_rear
+
+    @property
+    def max_curvature(self) -> float:
+        """1/m, the tightest path the steering limit allows: tan(max_steer) / wheelbase
+        (kinematic bicycle, rear-axle reference)."""
+        return float(np.tan(self.max_steer) / self.wheelbase)

@@ -122,13 +122,19 @@ def plan_along_reference(
 GRIP_BRAKING_FLOOR = 0.2  # share of |a_min(v)| kept when a curve asks for all the grip
 
 
-def grip_braking(request: PlanRequest, substeps: int = 10) -> tuple[np.ndarray, np.ndarray]:
+def grip_braking(
+    request: PlanRequest,
+    lateral_share: float = 0.0,
+    share_distance: float = np.inf,
+    substeps: int = 10,
+) -> tuple[np.ndarray, np.ndarray]:
     """The hardest braking the friction ellipse leaves along the reference: arc lengths
     sigma (K+1,) m and speeds (K+1,) m/s at the request's stages.
 
     At speed v where the path's lateral limit is v_lat = sqrt(a_lat / |kappa|) (the request's
     speed-limit samples), cornering takes the share (v / v_lat)^2 of the lateral semi-axis,
-    and braking may use alpha sqrt(1 - share^2) of the envelope, at most |a_min(v)|: braking
+    plus ``lateral_share`` (of beta) kept for a swerve off the path over the first
+    ``share_distance`` m (:mod:`nearlimit.emergency`), and braking may use alpha sqrt(1 - share^2) of the envelope, at most |a_min(v)|: braking
     harder in a curve would take the grip the car needs to stay on it (the friction ellipse
     of paper eq. (11e)). Where the curve asks for all of it, ``GRIP_BRAKING_FLOOR`` |a_min|
     is kept so that the car still slows down."""
@@ -138,7 +144,8 @@ def grip_braking(request: PlanRequest, substeps: int = 10) -> tuple[np.ndarray, 
     for _ in range(request.steps):
         for _ in range(substeps):
             limit = float(np.interp(sigma, request.speed_limit_sigma, request.speed_limit))
-            share = min((v / max(limit, 1e-6)) ** 2, 1.0)
+            swerving = sigma < share_distance
+            share = min((v / max(limit, 1e-6)) ** 2 + lateral_share * swerving, 1.0)
             full = abs(float(env.a_min(v)))
             decel = max(min(env.alpha * np.sqrt(1.0 - share**2), full), GRIP_BRAKING_FLOOR * full)
             v_next = max(v - decel * dt, 0.0)

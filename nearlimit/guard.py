@@ -19,9 +19,10 @@ The cheapest plan that passes is returned and the planner is left warm from it. 
 passes, the guard returns an **emergency plan**: the hardest braking the friction ellipse
 leaves with the path's curvature (:func:`nearlimit.fallback.grip_braking`: braking at
 |a_min| in a curve took the grip the car needed to stay on it, and it ran off the road), along
-the last plan that passed (its path, re-timed), or along the reference when there is none;
-flagged ``emergency=True``. Every rejected plan and its reason
-travel with the returned plan (``Plan.rejected``), for the run summary and Rerun.
+the last plan that passed (its path, re-timed) or along the reference, the first that passes
+the check; when neither does, the brake that also steers clear (:mod:`nearlimit.emergency`:
+an oncoming obstacle is not escaped by braking alone). It is flagged ``emergency=True``.
+Every rejected plan and its reason travel with the returned plan (``Plan.rejected``), for the run summary and Rerun.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from dataclasses import replace
 import numpy as np
 
 from nearlimit.car import CarGeometry
+from nearlimit.emergency import swerving_brakes
 from nearlimit.escape import without_obstacles
 from nearlimit.fallback import grip_braking_plan
 from nearlimit.obstacles import moved
@@ -170,21 +172,35 @@ class SafetyGuard:
         return replace(emergency, rejected=tuple(rejected))
 
     def emergency_plan(self, request: PlanRequest) -> Plan:
-        """Hardest braking (module docstring), positions along the last safe plan or the
-        reference."""
-        reference = grip_braking_plan(
-            request, "emergency", status="emergency", message="no plan passed the check"
+        """Hardest braking (module docstring): along the last safe plan or the reference when
+        one of them passes the check, else the swerving brake that passes with the most room
+        (:func:`nearlimit.emergency.swerving_brakes`), else the candidate farthest from
+        contact."""
+        reference = replace(
+            grip_braking_plan(
+                request, "emergency", status="emergency", message="no plan passed the check"
+            ),
+            emergency=True,
         )
-        plan = replace(reference, emergency=True)
-        if self._last_safe is None:
-            return plan
-        start = self._last_safe
-        distance_now = np.interp(request.time, start.t, _travelled(start))
-        xy, course = along(start, distance_now + plan.sigma)
-        candidate = replace(plan, xy=xy, heading=course)
-        if self.check(candidate, request).safe or not self.check(plan, request).safe:
-            return candidate
-        return plan
+        straight = [reference]
+        if self._last_safe is not None:
+            start = self._last_safe
+            distance_now = np.interp(request.time, start.t, _travelled(start))
+            xy, course = along(start, distance_now + reference.sigma)
+            straight.insert(0, replace(reference, xy=xy, heading=course))
+        for plan in straight:
+            if self.check(plan, request).safe:
+                return plan
+        candidates = straight + swerving_brakes(request, self.car, self.margin)
+        return max(candidates, key=lambda plan: self.room(plan, request))
+
+    def room(self, plan: Plan, request: PlanRequest) -> float:
+        """m, how far ``plan``'s footprint stays from contact: its clearance to the nearest
+        obstacle or to the road's edge, the smaller (negative: inside or beyond)."""
+        verdict = self.check(plan, request)
+        return min(
+            verdict.min_obstacle_clearance_m, self.half_width - verdict.max_footprint_offset_m
+        )
 
 
 def _travelled(plan: Plan) -> np.ndarray:
