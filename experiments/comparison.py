@@ -13,6 +13,7 @@ from experiments.planners import make_planner
 from experiments.scenario import Scenario
 from experiments.setup import Setup
 from nearlimit.envelope import AccelerationEnvelope, load_envelope
+from nearlimit.planning import Planner
 from nearlimit.qss import SpeedProfile, qss_profile
 from sim.vehicle import VehicleParams
 
@@ -44,9 +45,11 @@ def run_planner(
     setup: Setup | None = None,
     observers=(),
     progress=None,
+    bare: Planner | None = None,
 ) -> tuple[RunResult, RunSummary]:
     """One planner in closed loop on ``scenario`` under ``setup`` (default: ours): the run
-    and its summary."""
+    and its summary. ``bare``: an MPC built before for this planner, envelope and setup
+    (:func:`experiments.planners.make_bare_planner`), reused instead of building one."""
     setup = setup or Setup()
     env = resolve_envelope(envelope)
     config = RunConfig(
@@ -64,6 +67,7 @@ def run_planner(
         setup.stall_escape,
         car_geometry(vehicle),
         setup.safety_guard,
+        bare,
     )
     controller = make_controller(
         setup.controller, vehicle, scenario.mu, config.control_period, setup.friction_cap

@@ -33,13 +33,17 @@ def make_planner(
     stall_escape: bool = True,
     car: CarGeometry | None = None,
     safety_guard: bool = True,
+    bare: Planner | None = None,
 ) -> Planner:
     """A planner by its command-line name; ``qss-tracker`` needs the scenario (its path).
     ``stage_speed_bounds`` turns on the per-stage v_max of the MPC planners (pitfall 4);
     ``stall_escape`` wraps them in :class:`nearlimit.escape.StallEscape`; ``car`` is the car
     the planners see (the bicycle's geometry, the road corridor's inset, the guard's footprint;
     default: the simulated car's); ``safety_guard`` wraps them in
-    :class:`nearlimit.guard.SafetyGuard` (needs the scenario: its path and half width)."""
+    :class:`nearlimit.guard.SafetyGuard` (needs the scenario: its path and half width).
+    ``bare``: the MPC :func:`make_bare_planner` built before with the same name, envelope,
+    horizon, stage speed bounds and car, wrapped here instead of building a new one (a sweep
+    reuses it from run to run: the closed loop resets it at the start of each)."""
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
     if scenario is None and (name == "qss-tracker" or safety_guard):
@@ -52,24 +56,7 @@ def make_planner(
         from planner_qss import QssTracker
 
         return QssTracker(scenario.path, envelope.scaled(scenario.mu), name=name)
-    if name == "scp":
-        from planner_convex import ScpPlanner, ScpSettings
-
-        settings = ScpSettings(stage_speed_bounds=stage_speed_bounds, car=car)
-        planner = ScpPlanner(gamma=envelope.gamma, horizon=horizon, settings=settings, name=name)
-    else:
-        from planner_nlp import NlpPlanner, NlpSettings
-
-        model, mode = AVAILABLE[name]
-        settings = NlpSettings(stage_speed_bounds=stage_speed_bounds, car=car)
-        planner = NlpPlanner(
-            model=model,
-            mode=mode,
-            gamma=envelope.gamma,
-            horizon=horizon,
-            settings=settings,
-            name=name,
-        )
+    planner = bare or make_bare_planner(name, envelope, horizon, stage_speed_bounds, car)
     if stall_escape:
         from nearlimit.escape import StallEscape
 
@@ -79,3 +66,32 @@ def make_planner(
 
         planner = SafetyGuard(planner, scenario.path, scenario.half_width, car)
     return planner
+
+
+def make_bare_planner(
+    name: str,
+    envelope: AccelerationEnvelope,
+    horizon: HorizonConfig | None,
+    stage_speed_bounds: bool,
+    car: CarGeometry,
+) -> Planner:
+    """The MPC behind an MPC planner's name (not ``qss-tracker``), unwrapped: the solver built
+    once (the CasADi build, the CVXPY compile). It depends on the envelope only through its
+    gamma (each request carries the envelope scaled to its mu), not on the scenario."""
+    if name == "scp":
+        from planner_convex import ScpPlanner, ScpSettings
+
+        settings = ScpSettings(stage_speed_bounds=stage_speed_bounds, car=car)
+        return ScpPlanner(gamma=envelope.gamma, horizon=horizon, settings=settings, name=name)
+    from planner_nlp import NlpPlanner, NlpSettings
+
+    model, mode = AVAILABLE[name]
+    settings = NlpSettings(stage_speed_bounds=stage_speed_bounds, car=car)
+    return NlpPlanner(
+        model=model,
+        mode=mode,
+        gamma=envelope.gamma,
+        horizon=horizon,
+        settings=settings,
+        name=name,
+    )

@@ -80,6 +80,7 @@ class ScpPlanner:
         self.steps = round(self.horizon.horizon / self.horizon.step)
         self._build()
         self._previous: Plan | None = None
+        self._new_solver = True  # the next solve builds Clarabel's solver anew
 
     def _build(self) -> None:
         K, slots, s = self.steps, self.settings.obstacle_slots, self.settings
@@ -144,6 +145,13 @@ class ScpPlanner:
 
     def reset(self) -> None:
         self._previous = None
+
+    def forget_solver_memory(self) -> None:
+        """:meth:`reset`, and CVXPY's cached Clarabel solver too (updated in place from solve
+        to solve, it keeps the scaling of the first problem it solved): the next run plans as
+        a planner just built would (a sweep reuses planners). The compiled problem stays."""
+        self.reset()
+        self._new_solver = True
 
     def snapshot(self) -> Plan | None:
         """What the next solve starts from (:class:`nearlimit.planning.WarmStartedPlanner`)."""
@@ -269,7 +277,8 @@ class ScpPlanner:
                 with warnings.catch_warnings():
                     # CVXPY warns on an inaccurate solution; the status check below handles it.
                     warnings.simplefilter("ignore", UserWarning)
-                    self.problem.solve(solver=cp.CLARABEL, warm_start=True)
+                    self.problem.solve(solver=cp.CLARABEL, warm_start=not self._new_solver)
+                self._new_solver = False
             except cp.error.SolverError as err:
                 status = f"solver error: {err}"
                 break

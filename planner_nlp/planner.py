@@ -201,6 +201,13 @@ class NlpPlanner:
         self._previous = None
         self._warm = None
 
+    def forget_solver_memory(self) -> None:
+        """:meth:`reset`, and the QP solvers' memory too (the active set qpOASES hot-starts
+        from): the next run plans as a planner just built would (a sweep reuses planners)."""
+        self.reset()
+        if self.mode == "realtime":
+            self._sqp.forget_memory()
+
     def snapshot(self) -> tuple:
         """What the next solve starts from (:class:`nearlimit.planning.WarmStartedPlanner`)."""
         return self._previous, self._warm

@@ -71,12 +71,19 @@ class GaussNewtonSqp:
         self._qp_data = ca.Function("qp_data", [w, p], [hessian, gradient, jac_g, g])
         # The first solver is tried first; the next ones only when a QP fails (qpOASES stops on
         # degenerate QPs, e.g. "TQ factorisation", where DAQP still solves them).
-        pattern = {"h": hessian.sparsity(), "a": jac_g.sparsity()}
+        self._pattern = {"h": hessian.sparsity(), "a": jac_g.sparsity()}
+        self._qp_solvers = qp_solvers
+        self.forget_memory()
+        self.n_w, self.n_g = w.numel(), g.numel()
+
+    def forget_memory(self) -> None:
+        """New QP solvers, as built: the next solve starts without the active set the last
+        one left (qpOASES hot-starts from it)."""
         with _quiet_stdout():
             self._qps = [
-                ca.conic(f"qp_{name}", name, pattern, options) for name, options in qp_solvers
+                ca.conic(f"qp_{name}", name, self._pattern, options)
+                for name, options in self._qp_solvers
             ]
-        self.n_w, self.n_g = w.numel(), g.numel()
 
     def solve(
         self,
