@@ -36,6 +36,8 @@ def ablation_steps() -> list[tuple[str, Setup]]:
     add("+ per-stage speed targets (pitfall 4)", stage_speed_bounds=True)
     add("+ friction-circle cap (pitfall 2)", friction_cap=True)
     add("+ Stanley tracking controller", controller="stanley")
+    add("+ road bounds in the MPCs", horizon={"road_bounds": True})
+    add("+ parabolas opened to the swerve", horizon={"swerve_parabolas": True})
     add("+ stall escape", stall_escape=True)
     add("+ safety guard (= defaults)", safety_guard=True)
     return steps

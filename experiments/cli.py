@@ -145,6 +145,7 @@ def _rerun_path(args: argparse.Namespace, planner_name: str, several: bool) -> P
 def _setup(args: argparse.Namespace):
     """The closed-loop :class:`~experiments.setup.Setup` the run options ask for."""
     from experiments.setup import Setup
+    from nearlimit.horizon import HorizonConfig
 
     return Setup(
         controller=args.controller,
@@ -153,6 +154,9 @@ def _setup(args: argparse.Namespace):
         stage_speed_bounds=not args.no_stage_speed_bounds,
         stall_escape=not args.no_stall_escape,
         safety_guard=not args.no_safety_guard,
+        horizon=HorizonConfig(
+            road_bounds=not args.no_road_bounds, swerve_parabolas=not args.no_swerve_parabolas
+        ),
     )
 
 
@@ -472,6 +476,16 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         "--no-safety-guard",
         action="store_true",
         help="MPC planners: drive plans without checking them first (the paper)",
+    )
+    parser.add_argument(
+        "--no-road-bounds",
+        action="store_true",
+        help="MPC planners: no road-edge constraint (the paper; the run still ends off the road)",
+    )
+    parser.add_argument(
+        "--no-swerve-parabolas",
+        action="store_true",
+        help="MPC planners: obstacle parabolas as placed, not opened to the car's speed (the paper)",
     )
 
 

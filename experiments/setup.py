@@ -25,7 +25,8 @@ class Setup:
 def paper_setup() -> Setup:
     """Algorithm 1 and section V as the paper reads: a quintic fit on [s0, s0 + v0 T],
     kappa_max and v_max = sqrt(mu g / kappa_max) from the fit, plans from the measured state,
-    the look-ahead PID without a friction cap."""
+    the look-ahead PID without a friction cap, planners that see no road edge and parabolas
+    that are not opened to the swerve."""
     return Setup(
         controller="paper",
         stitching=False,
@@ -34,6 +35,11 @@ def paper_setup() -> Setup:
         stall_escape=False,
         safety_guard=False,
         horizon=HorizonConfig(
-            reference="poly", window="paper", kappa_source="fit", lateral_limit="paper"
+            reference="poly",
+            window="paper",
+            kappa_source="fit",
+            lateral_limit="paper",
+            road_bounds=False,
+            swerve_parabolas=False,
         ),
     )

@@ -75,15 +75,17 @@ def swing_out(curvature: float, car: CarGeometry) -> float:
     return car.half_length**2 * curvature
 
 
-def swerving_brakes(request: PlanRequest, car: CarGeometry, margin: float) -> list[Plan]:
+def swerving_brakes(
+    request: PlanRequest, half_width: float, car: CarGeometry, margin: float
+) -> list[Plan]:
     """Candidate emergency plans (module docstring): for each lateral share and each target
-    offset within the road (the footprint ``margin`` m inside its edges), braking along the
-    reference fit while the offset moves from the start's to the target."""
+    offset within the road of ``half_width`` m (the footprint ``margin`` m inside its edges),
+    braking along the reference fit while the offset moves from the start's to the target."""
     start = start_offset(request)
     plans = []
     for share in LATERAL_SHARES:
         curvature = swerve_curvature(request.v0, share * request.envelope.beta, car)
-        reach = request.road_half_width - margin - car.half_width - swing_out(curvature, car)
+        reach = half_width - margin - car.half_width - swing_out(curvature, car)
         if not np.isfinite(reach) or reach <= 0.0:
             continue
         for target in np.linspace(-reach, reach, TARGET_OFFSETS):
@@ -96,7 +98,7 @@ def swerving_brakes(request: PlanRequest, car: CarGeometry, margin: float) -> li
                 sigma,
                 speed,
                 np.diff(speed) / request.step,
-                "path",
+                "emergency",
                 "emergency",
                 f"emergency swerve to {target:+.1f} m at {share:.0%} of the lateral grip",
             )

@@ -191,7 +191,7 @@ class SafetyGuard:
         for plan in straight:
             if self.check(plan, request).safe:
                 return plan
-        candidates = straight + swerving_brakes(request, self.car, self.margin)
+        candidates = straight + swerving_brakes(request, self.half_width, self.car, self.margin)
         return max(candidates, key=lambda plan: self.room(plan, request))
 
     def room(self, plan: Plan, request: PlanRequest) -> float:

@@ -65,6 +65,10 @@ class HorizonConfig:
     speed_limit_samples: int = (
         61  # samples of the lateral limit sqrt(a_lat / |kappa|) over the window
     )
+    road_bounds: bool = True  # requests carry the road's half width to the planners (False:
+    # the planners see no road edge, as in the paper; the safety guard still checks it)
+    swerve_parabolas: bool = True  # obstacles' parabolas opened to the car's speed
+    # (nearlimit.swerve); False: each placed obstacle's own parabola, as in the paper
 
     def __post_init__(self):
         if not (self.horizon > 0 and self.step > 0):
@@ -199,10 +203,15 @@ def prepare_request(
         v_max=v_max,
         mu=float(mu),
         envelope=env,
-        obstacles=tuple(swerve_parabola(o.parabola, v0, SWERVE_SHARE, env.beta) for o in relevant),
+        obstacles=tuple(
+            swerve_parabola(o.parabola, v0, SWERVE_SHARE, env.beta)
+            if config.swerve_parabolas
+            else o.parabola
+            for o in relevant
+        ),
         obstacle_sigma=tuple(float(o.s - s0) for o in relevant),
         obstacle_circles=tuple(o.obstacle for o in relevant),
-        road_half_width=float(road_half_width),
+        road_half_width=float(road_half_width) if config.road_bounds else float("inf"),
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
     )

@@ -68,7 +68,7 @@ def _oncoming_request(time: float, speed: float):
 
 def test_every_swerve_stays_on_the_road_and_starts_where_the_car_is():
     request, _ = _oncoming_request(0.0, 20.0)
-    plans = swerving_brakes(request, CAR, margin=0.25)
+    plans = swerving_brakes(request, 5.0, CAR, margin=0.25)
     assert len(plans) == 14
     assert start_offset(request) == pytest.approx(0.0, abs=1e-6)
     for plan in plans:

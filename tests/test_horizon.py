@@ -193,3 +193,23 @@ def test_near_an_obstacle_in_a_curve_the_swerve_and_the_curve_share_the_grip():
     assert np.all(stage_speed_bounds(near, sigma)[in_curve] <= shared * 1.001)
     free = stage_speed_bounds(clear, sigma)[in_curve]
     assert np.min(free) > 1.2 * shared  # the cap is the obstacle's, not the curve's
+
+
+def test_the_paper_switches_hide_the_road_and_keep_the_placed_parabolas():
+    """road_bounds=False: the planners see no road edge; swerve_parabolas=False: each
+    obstacle's parabola as placed (the paper), where the defaults open it to the speed."""
+    obstacle = place_obstacle(CircleObstacle(40.0, 0.5, 1.0), PATH)
+    state = _state_on_path(PATH, 10.0, 25.0)
+    ours = prepare_request(state, PATH, ENVELOPE, 1.0, (obstacle,), road_half_width=4.0)
+    paper = prepare_request(
+        state,
+        PATH,
+        ENVELOPE,
+        1.0,
+        (obstacle,),
+        road_half_width=4.0,
+        config=HorizonConfig(road_bounds=False, swerve_parabolas=False),
+    )
+    assert ours.road_half_width == 4.0 and paper.road_half_width == np.inf
+    assert paper.obstacles[0] == obstacle.parabola
+    assert ours.obstacles[0].width_coefficient < obstacle.parabola.width_coefficient  # opened
