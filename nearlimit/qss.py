@@ -1,14 +1,23 @@
-"""The quasi-steady-state (QSS) speed profile: the physical limit runs are compared with.
+"""The quasi-steady-state (QSS) speed profile along a path, under a set of accelerations.
 
-Along the reference path, the speed is bounded by the lateral limit v^2 |kappa| <= beta
-(the envelope's lateral semi-axis at the road's mu); a forward pass accelerates with what
-the friction ellipse leaves at that lateral acceleration, capped by a_max(v); a backward
-pass brakes the same way with a_min(v). The lap time integrates ds / v.
+Quasi-steady: at every point the car is taken to hold a steady state at its speed, normal
+acceleration v^2 kappa and tangential acceleration (its yaw, roll, pitch and wheel dynamics
+settled, the transients between them ignored). Along the reference path, the speed is
+bounded by the lateral limit of each curvature; a forward pass accelerates with what the
+acceleration set leaves at that normal acceleration, a backward pass brakes the same way
+(:func:`speed_passes`, for any :class:`AccelerationLimits`). The lap time integrates ds / v.
+
+Under the planners' envelope (:func:`qss_profile`): the lateral limit is v^2 |kappa| <= beta
+(the envelope's lateral semi-axis at the road's mu), the forward pass accelerates with what
+the friction ellipse leaves, capped by a_max(v), the backward pass brakes with a_min(v).
+Under the car's own g-g-v diagram (:mod:`limit`): :func:`limits_profile`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -32,6 +41,41 @@ class SpeedProfile:
         return np.interp(s, self.s, self.accel)
 
 
+class AccelerationLimits(Protocol):
+    """A speed-dependent set of path-frame accelerations (a_t = dV/dt, a_n = V^2 kappa)."""
+
+    def speed_limit(self, curvature: np.ndarray) -> np.ndarray:
+        """Largest steady speed (n,) m/s on each signed curvature (n,) 1/m."""
+        ...
+
+    def tangential_limits(self, speed: float, normal: float) -> tuple[float, float]:
+        """(a_t min <= 0, a_t max), m/s^2, at ``speed`` (m/s) and normal acceleration
+        ``normal`` (m/s^2, signed)."""
+        ...
+
+
+def speed_passes(
+    s: np.ndarray,
+    speed_limit: np.ndarray,
+    accel_available: Callable[[int, float], float],
+    brake_available: Callable[[int, float], float],
+    start_speed: float,
+) -> np.ndarray:
+    """The forward and backward passes of the module docstring on samples ``s`` (n,) m under
+    the speed limits (n,) m/s: the speeds (n,), m/s. ``accel_available(i, v)`` is the
+    tangential acceleration (m/s^2, negative where the car cannot hold its speed) at sample
+    i and speed v, ``brake_available(i, v)`` the deceleration (m/s^2, >= 0)."""
+    ds = np.diff(s)
+    v = np.array(speed_limit, dtype=float)
+    v[0] = min(v[0], start_speed)
+    for i in range(len(s) - 1):
+        reach = v[i] ** 2 + 2 * accel_available(i, v[i]) * ds[i]
+        v[i + 1] = min(v[i + 1], np.sqrt(max(reach, 0.0)))
+    for i in range(len(s) - 2, -1, -1):
+        v[i] = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * brake_available(i + 1, v[i + 1]) * ds[i]))
+    return v
+
+
 def limited_speeds(
     s: np.ndarray,
     lateral_limit: np.ndarray,
@@ -42,22 +86,19 @@ def limited_speeds(
     """The forward and backward passes of the module docstring on samples ``s`` (n,) m with
     the lateral speed limit ``lateral_limit`` (n,) m/s = sqrt(beta / |kappa|): the speeds (n,),
     m/s. Braking uses ``braking_share`` of a_min(v)."""
-    ds = np.diff(s)
 
-    def available(v, limit, bound, share):
-        lateral = np.minimum((v / limit) ** 2, 1.0)
+    def available(i, v, bound, share):
+        lateral = min((v / lateral_limit[i]) ** 2, 1.0)
         ellipse = envelope.alpha * np.sqrt(1.0 - lateral**2)
         return share * min(ellipse, abs(float(bound(v))))
 
-    v = np.array(lateral_limit, dtype=float)
-    v[0] = min(v[0], start_speed)
-    for i in range(len(s) - 1):
-        a = available(v[i], lateral_limit[i], envelope.a_max, 1.0)
-        v[i + 1] = min(v[i + 1], np.sqrt(v[i] ** 2 + 2 * a * ds[i]))
-    for i in range(len(s) - 2, -1, -1):
-        a = available(v[i + 1], lateral_limit[i + 1], envelope.a_min, braking_share)
-        v[i] = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * a * ds[i]))
-    return v
+    return speed_passes(
+        s,
+        lateral_limit,
+        lambda i, v: available(i, v, envelope.a_max, 1.0),
+        lambda i, v: available(i, v, envelope.a_min, braking_share),
+        start_speed,
+    )
 
 
 def qss_profile(
@@ -68,10 +109,36 @@ def qss_profile(
     v_cap: float = 80.0,
 ) -> SpeedProfile:
     """QSS profile (module docstring); ``envelope`` already scaled to the road's mu."""
-    s = np.linspace(0.0, path.length, max(int(path.length / spacing), 2) + 1)
+    s = _samples(path, spacing)
     kappa = np.abs(path.curvature_at(s))
     lateral_limit = np.minimum(np.sqrt(envelope.beta / np.maximum(kappa, 1e-9)), v_cap)
-    v = limited_speeds(s, lateral_limit, envelope, start_speed)
+    return _profile(s, limited_speeds(s, lateral_limit, envelope, start_speed))
+
+
+def limits_profile(
+    path: ReferencePath, limits: AccelerationLimits, start_speed: float, spacing: float = 0.5
+) -> SpeedProfile:
+    """QSS profile (module docstring) under a speed-dependent acceleration set ``limits``,
+    e.g. the car's g-g-v diagram; its speed limits cap the speed."""
+    s = _samples(path, spacing)
+    kappa = path.curvature_at(s)
+
+    def accel(i, v):
+        return limits.tangential_limits(v, v**2 * kappa[i])[1]
+
+    def brake(i, v):
+        return -limits.tangential_limits(v, v**2 * kappa[i])[0]
+
+    return _profile(s, speed_passes(s, limits.speed_limit(kappa), accel, brake, start_speed))
+
+
+def _samples(path: ReferencePath, spacing: float) -> np.ndarray:
+    """Arc lengths (n,) m every ``spacing`` m or less over the path."""
+    return np.linspace(0.0, path.length, max(int(path.length / spacing), 2) + 1)
+
+
+def _profile(s: np.ndarray, v: np.ndarray) -> SpeedProfile:
+    """The profile of speeds (n,) m/s at samples (n,) m: accelerations and the lap time."""
     mean = np.maximum((v[1:] + v[:-1]) / 2, 1e-3)
     lap = float(np.sum(np.diff(s) / mean))
     accel = np.gradient(v**2 / 2, s)

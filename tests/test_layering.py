@@ -21,6 +21,7 @@ ALLOWED = {
     "nearlimit": {"numerics"},
     "controllers": {"sim", "nearlimit", "numerics"},
     "identification": {"sim", "nearlimit", "numerics"},
+    "limit": {"sim", "nearlimit", "numerics"},
     "planner_nlp": {"nearlimit", "numerics"},
     "planner_convex": {"nearlimit", "numerics"},
     "planner_qss": {"nearlimit", "numerics"},
