@@ -37,6 +37,8 @@ class RunSummary:
     wall_time_s: float
     qss_lap_time_s: float
     lap_time_ratio_to_qss: float | None  # None when the lap did not finish
+    limit_lap_time_s: float | None  # the car's limit lap (limit.lap), None when not given
+    lap_time_ratio_to_limit: float | None  # None when the lap did not finish or no limit
     max_sideslip_deg: float
     stitch_resets: int
     half_width_m: float  # the road's drivable half width
@@ -101,8 +103,11 @@ def summarize(
     mu: float,
     start_speed: float,
     vehicle: VehicleParams | None = None,
+    limit_lap_time: float | None = None,
 ) -> RunSummary:
-    """Summary of a run; the QSS lap uses ``envelope`` scaled to ``mu``."""
+    """Summary of a run; the QSS lap uses ``envelope`` scaled to ``mu``. ``limit_lap_time``
+    (s) is the car's limit lap of the same path, mu and start speed, computed by the caller
+    (``limit.lap.limit_lap``: this floor cannot import it)."""
     vehicle = vehicle or VehicleParams()
     trace = result.trace
     lateral = trace.column("lateral_error")
@@ -137,6 +142,10 @@ def summarize(
         wall_time_s=float(result.wall_time),
         qss_lap_time_s=qss.lap_time,
         lap_time_ratio_to_qss=float(result.sim_time / qss.lap_time) if finished else None,
+        limit_lap_time_s=limit_lap_time,
+        lap_time_ratio_to_limit=float(result.sim_time / limit_lap_time)
+        if finished and limit_lap_time
+        else None,
         max_sideslip_deg=float(np.degrees(np.abs(trace.column("sideslip")).max()))
         if len(lateral)
         else 0.0,

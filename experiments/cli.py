@@ -244,6 +244,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from experiments.comparison import resolve_envelope
     from experiments.plots import plot_comparison
     from experiments.tables import summary_table
+    from limit.lap import limit_lap
     from nearlimit.qss import qss_profile
 
     scenario = _scenario(args)
@@ -260,6 +261,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         qss_profile(scenario.path, envelope, scenario.start_speed),
         envelope.beta,
         out,
+        limit_lap(scenario.path, scenario.mu, scenario.start_speed).profile,
     )
     print(summary_table([summary]))
     print(f"wrote {out / 'summary.json'}, {out / 'trace.csv'} and {len(figures)} figures in {out}")
@@ -270,6 +272,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from experiments.comparison import resolve_envelope
     from experiments.plots import plot_comparison
     from experiments.tables import summary_table
+    from limit.lap import limit_lap
     from nearlimit.qss import qss_profile
 
     scenario = _scenario(args)
@@ -286,15 +289,88 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _write_trace(result, out / f"trace_{name}.csv")
     envelope = resolve_envelope(args.envelope).scaled(scenario.mu)
     qss = qss_profile(scenario.path, envelope, scenario.start_speed)
-    figures = plot_comparison(results, qss, envelope.beta, out)
+    limit = limit_lap(scenario.path, scenario.mu, scenario.start_speed)
+    figures = plot_comparison(results, qss, envelope.beta, out, limit.profile)
     (out / "comparison.json").write_text(
         json.dumps([s.to_dict() for s in summaries], indent=2) + "\n"
     )
-    print(f"{scenario.name}: QSS lap {qss.lap_time:.1f} s")
+    print(f"{scenario.name}: QSS lap {qss.lap_time:.1f} s, limit lap {limit.lap_time:.1f} s")
     print(summary_table(summaries))
     print(
         f"wrote comparison.json, per-planner summaries and traces, and {len(figures)} figures in {out}"
     )
+    return 0
+
+
+def _cmd_limit(args: argparse.Namespace) -> int:
+    """``nearlimit limit ggv`` (the car's g-g-v diagram) or ``nearlimit limit SCENARIO``."""
+    if args.target == "ggv":
+        return _limit_ggv(args)
+    from experiments.comparison import resolve_envelope
+    from limit.ggv import GGVDiagram
+    from limit.lap import ggv_for, limit_lap
+    from nearlimit.qss import qss_profile
+
+    args.scenario = args.target
+    scenario = _scenario(args)
+    ggv = GGVDiagram.load(args.ggv) if args.ggv else ggv_for(scenario.mu)
+    lap = limit_lap(scenario.path, scenario.mu, scenario.start_speed, ggv)
+    qss = qss_profile(
+        scenario.path, resolve_envelope(args.envelope).scaled(scenario.mu), scenario.start_speed
+    )
+    print(
+        f"{scenario.name}: limit lap {lap.lap_time:.2f} s on the car's g-g-v (quasi-steady), "
+        f"QSS lap under the planners' envelope {qss.lap_time:.2f} s "
+        f"({qss.lap_time / lap.lap_time:.3f}x), top speed {lap.profile.speed.max():.1f} m/s"
+        + (" (the diagram's top speed)" if lap.top_speed_reached else "")
+    )
+    if args.json:
+        report = {
+            "scenario": scenario.name,
+            "mu": scenario.mu,
+            "start_speed": scenario.start_speed,
+            "limit_lap_time_s": lap.lap_time,
+            "qss_lap_time_s": qss.lap_time,
+            "ggv_fingerprint": lap.ggv_fingerprint,
+            "top_speed_reached": lap.top_speed_reached,
+            "s": lap.profile.s.tolist(),
+            "speed": lap.profile.speed.tolist(),
+        }
+        Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _limit_ggv(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from experiments.comparison import resolve_envelope
+    from experiments.limit_figures import comparison_rows, plot_ggv_beside_envelope
+    from limit.compute import DEFAULT_SPEEDS, compute_ggv
+
+    mu = 1.0 if args.mu is None else args.mu
+    with tqdm(total=len(DEFAULT_SPEEDS), unit="speed", desc="g-g-v of the plant") as bar:
+        ggv = compute_ggv(mu=mu, progress=bar.update)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    ggv.save(out)
+    envelope = resolve_envelope(args.envelope).scaled(mu)
+    print(
+        f"{'v m/s':>6}{'lat car':>9}{'lat env':>9}{'acc car':>9}{'acc env':>9}"
+        f"{'brk car':>9}{'brk env':>9}{'covered':>9}{'outside':>9}"
+    )
+    for r in comparison_rows(ggv, envelope):
+        print(
+            f"{r['speed']:6.0f}{r['car_lateral']:9.2f}{r['envelope_lateral']:9.2f}"
+            f"{r['car_accel']:9.2f}{r['envelope_accel']:9.2f}{r['car_brake']:9.2f}"
+            f"{r['envelope_brake']:9.2f}{r['covered']:9.1%}{r['outside']:9.1%}"
+        )
+    print(f"wrote {out}")
+    if args.figures:
+        directory = Path(args.figures)
+        directory.mkdir(parents=True, exist_ok=True)
+        figure = plot_ggv_beside_envelope(ggv, envelope, directory / "ggv_vs_envelope.png")
+        print(f"wrote {figure}")
     return 0
 
 
@@ -573,6 +649,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     identify.set_defaults(func=_cmd_envelope_identify)
 
+    limit = sub.add_parser(
+        "limit",
+        help="the car's true limit: `limit ggv` (the plant's g-g-v diagram) or `limit SCENARIO` "
+        "(the minimum lap time on it)",
+    )
+    limit.add_argument(
+        "target", help="ggv, or a built-in scenario or scenario TOML file for its limit lap"
+    )
+    limit.add_argument(
+        "--mu", type=_friction, default=None, help="road friction (default: the scenario's; 1)"
+    )
+    limit.add_argument(
+        "--envelope", default="identified", help="envelope compared with (a preset or a file)"
+    )
+    limit.add_argument("--ggv", metavar="FILE", help="SCENARIO: a g-g-v file (`limit ggv --out`)")
+    limit.add_argument("--json", metavar="FILE", help="SCENARIO: write the limit lap as JSON")
+    limit.add_argument("--out", default="out/ggv.json", help="ggv: the g-g-v file to write")
+    limit.add_argument(
+        "--figures", default="out/ggv", help="ggv: directory for the figure (empty: none)"
+    )
+    limit.set_defaults(func=_cmd_limit)
+
     scenario = sub.add_parser("scenario", help="scenario files")
     scenario_sub = scenario.add_subparsers(dest="scenario_command", required=True)
     evaluate = scenario_sub.add_parser(
@@ -624,11 +722,18 @@ def main(argv: list[str] | None = None) -> int:
     from controllers.by_name import UnknownControllerError
     from experiments.planners import UnknownPlannerError
     from experiments.scenario import ScenarioError
+    from limit.ggv import GGVError
     from nearlimit.envelope import EnvelopeError
 
     try:
         return int(args.func(args) or 0)
-    except (ScenarioError, UnknownPlannerError, UnknownControllerError, EnvelopeError) as err:
+    except (
+        ScenarioError,
+        UnknownPlannerError,
+        UnknownControllerError,
+        EnvelopeError,
+        GGVError,
+    ) as err:
         print(f"nearlimit: {err}", file=sys.stderr)
         return 2
 

@@ -12,6 +12,7 @@ from controllers.by_name import make_controller
 from experiments.planners import make_planner
 from experiments.scenario import Scenario
 from experiments.setup import Setup
+from limit.lap import LimitLap, limit_lap
 from nearlimit.envelope import AccelerationEnvelope, load_envelope
 from nearlimit.planning import Planner
 from nearlimit.qss import SpeedProfile, qss_profile
@@ -20,13 +21,15 @@ from sim.vehicle import VehicleParams
 
 @dataclass(frozen=True)
 class Comparison:
-    """Runs of several planners on one scenario, with the QSS limit they are measured against."""
+    """Runs of several planners on one scenario, with the QSS profile under the planners'
+    envelope and the car's limit lap they are measured against."""
 
     scenario: Scenario
     results: dict[str, RunResult]
     summaries: list[RunSummary]
     qss: SpeedProfile
     lateral_accel: float  # m/s^2, the envelope's beta at the scenario's mu
+    limit: LimitLap  # the car's limit lap (limit.lap)
 
 
 EnvelopeChoice = str | Path | AccelerationEnvelope  # a preset name, an envelope file, or one
@@ -86,7 +89,18 @@ def run_planner(
         progress=progress,
         half_width=scenario.half_width,
     )
-    return result, summarize(result, scenario.name, name, env, scenario.mu, scenario.start_speed)
+    limit = limit_lap(scenario.path, scenario.mu, scenario.start_speed)
+    summary = summarize(
+        result,
+        scenario.name,
+        name,
+        env,
+        scenario.mu,
+        scenario.start_speed,
+        vehicle,
+        limit_lap_time=limit.lap_time,
+    )
+    return result, summary
 
 
 def compare_planners(
@@ -110,4 +124,5 @@ def compare_planners(
         summaries,
         qss_profile(scenario.path, scaled, scenario.start_speed),
         scaled.beta,
+        limit_lap(scenario.path, scenario.mu, scenario.start_speed),
     )

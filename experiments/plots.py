@@ -37,15 +37,28 @@ def plot_trajectories(results: dict[str, RunResult], path: Path) -> Path:
 
 
 def plot_speed(
-    results: dict[str, RunResult], qss: SpeedProfile, lateral_accel: float, path: Path
+    results: dict[str, RunResult],
+    qss: SpeedProfile,
+    lateral_accel: float,
+    path: Path,
+    limit: SpeedProfile | None = None,
 ) -> Path:
-    """Fig. 7: speed against s, with sqrt(a_lat / kappa) and the QSS profile."""
+    """Fig. 7: speed against s, with sqrt(a_lat / kappa), the QSS profile under the planners'
+    envelope and, when given, the car's limit lap (``limit``, :mod:`limit.lap`)."""
     first = next(iter(results.values()))
     fig, ax = plt.subplots(figsize=(9, 4))
     s = first.path.s
     limit = np.sqrt(lateral_accel / np.maximum(np.abs(first.path.curvature), 1e-6))
     ax.plot(s, np.minimum(limit, 45), color="0.7", lw=1, label="sqrt(a_lat / kappa)")
-    ax.plot(qss.s, qss.speed, "k--", lw=1, label="QSS limit")
+    ax.plot(qss.s, qss.speed, "k--", lw=1, label=f"QSS, planners' envelope ({qss.lap_time:.1f} s)")
+    if limit is not None:
+        ax.plot(
+            limit.s,
+            limit.speed,
+            "k-",
+            lw=1,
+            label=f"limit lap, car's g-g-v ({limit.lap_time:.1f} s)",
+        )
     for name, result in results.items():
         ax.plot(
             result.trace.column("s"),
@@ -81,13 +94,18 @@ def plot_solve_times(results: dict[str, RunResult], path: Path) -> Path:
 
 
 def plot_comparison(
-    results: dict[str, RunResult], qss: SpeedProfile, lateral_accel: float, directory: Path
+    results: dict[str, RunResult],
+    qss: SpeedProfile,
+    lateral_accel: float,
+    directory: Path,
+    limit: SpeedProfile | None = None,
 ) -> list[Path]:
-    """All four figures into ``directory``."""
+    """All four figures into ``directory`` (``limit``: the limit lap's profile, in the speed
+    figure)."""
     directory.mkdir(parents=True, exist_ok=True)
     return [
         plot_trajectories(results, directory / "trajectories.png"),
-        plot_speed(results, qss, lateral_accel, directory / "speed.png"),
+        plot_speed(results, qss, lateral_accel, directory / "speed.png", limit),
         plot_lateral_error(results, directory / "lateral_error.png"),
         plot_solve_times(results, directory / "solve_time.png"),
     ]
