@@ -6,6 +6,7 @@ import argparse
 import json
 import logging
 import math
+import os
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -416,43 +417,96 @@ def _cmd_scenario_random(args: argparse.Namespace) -> int:
 
 def _seeds(text: str) -> list[int]:
     """Seeds as "1-50", "3" or "1,4,9"."""
+    from experiments.sweep_file import parse_seeds
+
     try:
-        seeds = []
-        for part in text.split(","):
-            first, _, last = part.partition("-")
-            seeds += list(range(int(first), int(last or first) + 1))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"seeds must look like 1-50 or 1,4,9, got {text!r}"
-        ) from None
-    if not seeds or min(seeds) < 0:
-        raise argparse.ArgumentTypeError(f"seeds must be integers >= 0, got {text!r}")
-    return seeds
+        return parse_seeds(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def _cmd_scenario_evaluate(args: argparse.Namespace) -> int:
-    import json
-
-    from experiments.random_eval import cells_for, evaluate, planner_table, runs_table
+    from experiments.random_eval import evaluation_sweep, planner_table, result_of, runs_table
+    from experiments.sweep import RESULTS, cell_tasks, latest_rows, read_rows, row_key
 
     moving = {"no": [False], "yes": [True], "both": [False, True]}[args.moving]
-    cells = cells_for(args.seeds, moving, args.mu, args.planners)
-    print(f"{len(cells)} runs in {args.workers} processes")
-    results = evaluate(cells, args.workers)
+    tasks = cell_tasks(evaluation_sweep(args.seeds, moving, args.mu, args.planners))
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    print(f"{len(tasks)} runs")
+    status = _run_sweep_cells(tasks, out, args)
+    if status:
+        return status
+    by_key = {row_key(row): row for row in latest_rows(read_rows(out / RESULTS))}
+    results = [result_of(by_key[task.key]) for task in tasks]
     runs, planners = runs_table(results), planner_table(results)
     (out / "runs.txt").write_text(runs + "\n")
     (out / "planners.txt").write_text(planners + "\n")
-    rows = [
-        {**vars(r.cell), **{k: v for k, v in vars(r).items() if k != "cell"}, "clean": r.clean}
-        for r in results
-    ]
+    rows = [{**vars(r.cell), **{k: v for k, v in vars(r).items() if k != "cell"}} for r in results]
     (out / "results.json").write_text(json.dumps(rows, indent=2) + "\n")
     print(runs)
     print()
     print(planners)
-    print(f"wrote runs.txt, planners.txt and results.json in {out}")
+    print(f"wrote runs.txt, planners.txt and results.json (and the sweep's {RESULTS}) in {out}")
+    return 0
+
+
+def _run_sweep_cells(tasks, out: Path, args: argparse.Namespace) -> int:
+    """Run the cells not in ``out``'s table yet on the cluster the options name; 0, or 130
+    when interrupted (the rows written so far stay)."""
+    from experiments.sweep import RESULTS, open_client, run_sweep
+
+    where = args.scheduler or f"{args.workers or os.cpu_count()} local worker processes"
+    try:
+        with open_client(args.workers, args.scheduler) as client:
+            run = run_sweep(tasks, out, client, retry_errors=args.retry_errors)
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: the rows written so far are in {out / RESULTS}; the same command resumes",
+            file=sys.stderr,
+        )
+        return 130
+    print(
+        f"{run.cells} cells on {where}: {run.skipped} already in {out / RESULTS}, "
+        f"ran {run.ran} ({run.failed} failed)"
+    )
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    if args.sweep_file == "report":
+        return _cmd_sweep_report(args)
+    from experiments.sweep import cell_tasks
+    from experiments.sweep_file import load_sweep
+
+    if args.directory is not None or args.out is None:
+        args.sweep_parser.error("run a sweep as: nearlimit sweep SWEEP.toml --out DIR")
+    tasks = cell_tasks(load_sweep(args.sweep_file))
+    status = _run_sweep_cells(tasks, Path(args.out), args)
+    if not status:
+        print(f"nearlimit sweep report {args.out} makes the tables and figures")
+    return status
+
+
+def _cmd_sweep_report(args: argparse.Namespace) -> int:
+    from experiments.sweep import RESULTS, latest_rows, read_rows
+    from experiments.sweep_report import REPORT, report_figures, report_tables
+
+    if args.directory is None or args.out is not None:
+        args.sweep_parser.error("report a sweep as: nearlimit sweep report DIR")
+    folder = Path(args.directory)
+    rows = latest_rows(read_rows(folder / RESULTS))
+    if not rows:
+        print(
+            f"nearlimit: {folder / RESULTS}: no rows (nearlimit sweep SWEEP.toml --out {folder} writes them)",
+            file=sys.stderr,
+        )
+        return 2
+    tables = report_tables(rows)
+    figures = report_figures(rows, folder)
+    images = "\n".join(f"![{f.stem}]({f.name})" for f in figures)
+    (folder / REPORT).write_text(f"{tables}\n\n{images}\n")
+    print(tables)
+    print(f"wrote {REPORT} and {', '.join(f.name for f in figures)} in {folder}")
     return 0
 
 
@@ -565,6 +619,28 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_cluster_options(parser: argparse.ArgumentParser, default_workers: int | None) -> None:
+    """Where a sweep's cells run (``sweep`` and ``scenario evaluate``)."""
+    parser.add_argument(
+        "--workers",
+        type=_workers,
+        default=default_workers,
+        help="worker processes of the local Dask cluster (default: "
+        f"{default_workers or 'the number of cores'})",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="the address of an existing Dask scheduler (e.g. tcp://host:8786) instead of a "
+        "local cluster",
+    )
+    parser.add_argument(
+        "--retry-errors",
+        action="store_true",
+        help="run again the cells whose row in results.jsonl is an error",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     from experiments.planners import AVAILABLE
 
@@ -649,6 +725,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     identify.set_defaults(func=_cmd_envelope_identify)
 
+    sweep = sub.add_parser(
+        "sweep",
+        help="run every cell of a sweep file (scenarios x mu x planners x setups) on Dask into "
+        "DIR/results.jsonl, resuming; `nearlimit sweep report DIR` makes its tables and figures",
+    )
+    sweep.add_argument(
+        "sweep_file",
+        metavar="SWEEP.toml",
+        help='the sweep file (docs/design.md "Sweep file"), or the word report',
+    )
+    sweep.add_argument(
+        "directory", nargs="?", metavar="DIR", help="with report: the sweep's --out directory"
+    )
+    sweep.add_argument("--out", metavar="DIR", help="directory for results.jsonl (required)")
+    _add_cluster_options(sweep, default_workers=None)
+    sweep.set_defaults(func=_cmd_sweep, sweep_parser=sweep)
+
     limit = sub.add_parser(
         "limit",
         help="the car's true limit: `limit ggv` (the plant's g-g-v diagram) or `limit SCENARIO` "
@@ -689,8 +782,10 @@ def build_parser() -> argparse.ArgumentParser:
         default=["nlp", "scp", "kinematic"],
         help="planner names",
     )
-    evaluate.add_argument("--workers", type=_workers, default=2, help="processes (default 2)")
-    evaluate.add_argument("--out", default="out/evaluate", help="directory for the tables")
+    _add_cluster_options(evaluate, default_workers=2)
+    evaluate.add_argument(
+        "--out", default="out/evaluate", help="directory for the tables and results.jsonl"
+    )
     evaluate.set_defaults(func=_cmd_scenario_evaluate)
     random = scenario_sub.add_parser(
         "random",
@@ -722,6 +817,7 @@ def main(argv: list[str] | None = None) -> int:
     from controllers.by_name import UnknownControllerError
     from experiments.planners import UnknownPlannerError
     from experiments.scenario import ScenarioError
+    from experiments.sweep_file import SweepError
     from limit.ggv import GGVError
     from nearlimit.envelope import EnvelopeError
 
@@ -732,6 +828,7 @@ def main(argv: list[str] | None = None) -> int:
         UnknownPlannerError,
         UnknownControllerError,
         EnvelopeError,
+        SweepError,
         GGVError,
     ) as err:
         print(f"nearlimit: {err}", file=sys.stderr)

@@ -1,25 +1,23 @@
 """Planners on many random scenarios: how often each drives them clean, and how fast.
 
-Every (seed, moving, mu, planner) cell is one closed-loop run of
-:func:`experiments.comparison.run_planner` on :func:`experiments.random_scenario.random_scenario`,
-in ``workers`` processes. A run is **clean** when it finishes with no collision, no road
-departure and no unsafe plan driven. The speed is reported as the run's mean speed over the
-QSS profile's mean speed on the same path with no obstacles (the clear road's limit under the
-identified envelope), so that later work can raise it. A run that raises is a row with its
-error, and the others go on. (The sweep issue brings the same on Dask, with resuming.)
+``nearlimit scenario evaluate`` is a front end on the sweep engine (:mod:`experiments.sweep`):
+its (seed, moving, mu, planner) cells are the cells of the sweep :func:`evaluation_sweep`
+makes (scenarios ``random:SEED`` / ``random-moving:SEED``, our default setup), run on Dask
+into ``DIR/results.jsonl`` (so an evaluation resumes as a sweep does), and this module turns
+the rows into its tables. A run is **clean** when it finishes with no collision, no road
+departure and no unsafe plan driven (:func:`experiments.sweep_report.is_clean`). The speed is
+reported as the run's mean speed over the QSS profile's mean speed on the same path with no
+obstacles (the clear road's limit under the identified envelope), so that later work can
+raise it. A run that raises is a row with its error, and the others go on.
 """
 
 from __future__ import annotations
 
-import tempfile
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass
 from statistics import median
 
-from experiments.comparison import run_planner
-from experiments.random_scenario import random_scenario, write_scenario_toml
-from experiments.scenario import load_scenario
+from experiments.sweep_file import RANDOM_KINDS, Sweep, parse_sweep, random_spec
+from experiments.sweep_report import is_clean
 
 
 @dataclass(frozen=True)
@@ -43,54 +41,39 @@ class CellResult:
     emergency_plans: int
     min_clearance_m: float | None
     speed_ratio_to_qss: float | None  # mean speed / clear-road QSS mean speed (finished runs)
+    clean: bool
     message: str = ""
 
-    @property
-    def clean(self) -> bool:
-        return (
-            self.end_reason == "finished"
-            and self.collisions == 0
-            and self.road_departures == 0
-            and self.unsafe_plans_driven == 0
-        )
 
-
-def run_cell(cell: Cell) -> CellResult:
-    """One closed loop (never raises: an error becomes the row's message)."""
-    try:
-        data = random_scenario(cell.seed, moving=cell.moving)
-        with tempfile.TemporaryDirectory() as folder:
-            path = Path(folder) / f"{data['name']}.toml"
-            write_scenario_toml(data, path)
-            scenario = replace(load_scenario(path), mu=cell.mu)
-        _, summary = run_planner(scenario, cell.planner)
-        qss_mean = scenario.path.length / summary.qss_lap_time_s  # the summary's QSS at cell.mu
-        ratio = summary.mean_speed_mps / qss_mean if summary.finished else None
-        return CellResult(
-            cell,
-            summary.end_reason,
-            summary.collisions,
-            summary.road_departures,
-            summary.unsafe_plans_driven,
-            summary.plans_rejected,
-            summary.emergency_plans,
-            summary.min_obstacle_clearance_m,
-            ratio,
-        )
-    except Exception as err:  # a failed cell is a row, the evaluation goes on
-        return CellResult(cell, "error", 0, 0, 0, 0, 0, None, None, f"{type(err).__name__}: {err}")
-
-
-def evaluate(cells: list[Cell], workers: int = 2) -> list[CellResult]:
-    """Every cell, in ``workers`` processes, in order."""
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(run_cell, cells))
-
-
-def cells_for(
+def evaluation_sweep(
     seeds: list[int], moving: list[bool], mu: list[float], planners: list[str]
-) -> list[Cell]:
-    return [Cell(s, m, f, p) for s in seeds for m in moving for f in mu for p in planners]
+) -> Sweep:
+    """The sweep of every (seed, moving, mu, planner) cell, in that order."""
+    scenarios = [random_spec(seed, m) for seed in seeds for m in moving]
+    data = {"scenarios": scenarios, "mu": mu, "planners": planners}
+    return parse_sweep(data, source="nearlimit scenario evaluate")
+
+
+def result_of(row: dict) -> CellResult:
+    """A sweep row of a random scenario as an evaluation's result."""
+    kind, _, seed = row["scenario"].partition(":")
+    cell = Cell(int(seed), RANDOM_KINDS[kind], row["mu"], row["planner"])
+    if row["status"] == "error":
+        return CellResult(cell, "error", 0, 0, 0, 0, 0, None, None, False, row["message"])
+    qss_mean = row["path_length_m"] / row["qss_lap_time_s"]  # the summary's QSS at the cell's mu
+    ratio = row["mean_speed_mps"] / qss_mean if row["finished"] else None
+    return CellResult(
+        cell,
+        row["end_reason"],
+        row["collisions"],
+        row["road_departures"],
+        row["unsafe_plans_driven"],
+        row["plans_rejected"],
+        row["emergency_plans"],
+        row["min_obstacle_clearance_m"],
+        ratio,
+        is_clean(row),
+    )
 
 
 def runs_table(results: list[CellResult]) -> str:

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from experiments.random_scenario import random_scenario, scenario_toml
+from experiments.random_scenario import RandomScenarioError, random_scenario, scenario_toml
 from experiments.scenario import BUILTIN, ScenarioError, parse_scenario
-from experiments.sweep_file import RANDOM_KINDS, Sweep
+from experiments.sweep_file import RANDOM_KINDS, Sweep, SweepError
 from experiments.sweep_worker import CellKey, CellTask, run_cell
 from nearlimit import __version__
 from nearlimit.envelope import ENVELOPE_PRESETS, AccelerationEnvelope, load_envelope
@@ -82,7 +82,10 @@ def cell_tasks(sweep: Sweep) -> list[CellTask]:
     envelopes = {s.name: _envelope(s.envelope, sweep) for s in sweep.setups}
     tasks = []
     for spec in sweep.scenarios:
-        text, source, default_name = _scenario_text(spec, sweep.folder)
+        try:
+            text, source, default_name = _scenario_text(spec, sweep.folder)
+        except RandomScenarioError as err:
+            raise SweepError(f"{sweep.source}: scenarios: {spec}: {err}") from None
         own = _own_mu(text, source, default_name)
         for mu in sweep.mu or (own,):
             for setup in sweep.setups:
@@ -206,7 +209,11 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        with Client(scheduler) as client:
+        try:
+            client = Client(scheduler)
+        except OSError as err:
+            raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
+        with client:
             yield client
         return
     with (

@@ -128,13 +128,13 @@ def _run(task: CellTask, start: float) -> dict:
     fields = summary.to_dict()
     fields["scenario_name"] = fields.pop("scenario")
     del fields["planner"]  # the cell's key
-    return {"status": "ok", "message": "", **fields}
+    return {"status": "ok", "message": "", **fields, "path_length_m": scenario.path.length}
 
 
 def run_cell(task: CellTask) -> dict:
     """The cell's row: its key, ``status`` (``ok`` or ``error``), ``message``, every field of
-    the run summary (``scenario`` renamed ``scenario_name``; none when the cell failed),
-    ``cell_wall_time_s``, ``warnings`` and ``package_version``. Never raises."""
+    the run summary (``scenario`` renamed ``scenario_name``) and ``path_length_m`` (none of
+    them when the cell failed), ``cell_wall_time_s``, ``warnings`` and ``package_version``. Never raises."""
     start = time.perf_counter()
     collected = _ThreadWarnings()
     logging.getLogger().addHandler(collected)
