@@ -48,8 +48,8 @@ def plot_speed(
     first = next(iter(results.values()))
     fig, ax = plt.subplots(figsize=(9, 4))
     s = first.path.s
-    limit = np.sqrt(lateral_accel / np.maximum(np.abs(first.path.curvature), 1e-6))
-    ax.plot(s, np.minimum(limit, 45), color="0.7", lw=1, label="sqrt(a_lat / kappa)")
+    lateral_limit = np.sqrt(lateral_accel / np.maximum(np.abs(first.path.curvature), 1e-6))
+    ax.plot(s, np.minimum(lateral_limit, 45), color="0.7", lw=1, label="sqrt(a_lat / kappa)")
     ax.plot(qss.s, qss.speed, "k--", lw=1, label=f"QSS, planners' envelope ({qss.lap_time:.1f} s)")
     if limit is not None:
         ax.plot(
