@@ -28,6 +28,7 @@ from pathlib import Path
 from controllers.by_name import CONTROLLERS
 from experiments.planners import AVAILABLE
 from experiments.setup import Setup
+from nearlimit.horizon import HorizonConfig
 
 TOP_KEYS = {"scenarios", "planners", "mu", "timeout", "setup"}
 SETUP_FLAGS = {  # sweep-file key -> Setup field the flag turns off
@@ -37,7 +38,11 @@ SETUP_FLAGS = {  # sweep-file key -> Setup field the flag turns off
     "no-stall-escape": "stall_escape",
     "no-safety-guard": "safety_guard",
 }
-SETUP_KEYS = {"name", "envelope", "time-limit", "controller", *SETUP_FLAGS}
+HORIZON_FLAGS = {  # sweep-file key -> HorizonConfig field the flag turns off
+    "no-road-bounds": "road_bounds",
+    "no-swerve-parabolas": "swerve_parabolas",
+}
+SETUP_KEYS = {"name", "envelope", "time-limit", "controller", *SETUP_FLAGS, *HORIZON_FLAGS}
 RANDOM_KINDS = {"random": False, "random-moving": True}  # prefix -> moving obstacles
 DEFAULT_SETUP = "default"  # the setup name of a sweep without [setup]
 DEFAULT_TIMEOUT = 900.0  # s, wall time of one cell (a random scenario takes 5-30 s)
@@ -165,7 +170,7 @@ def _setup(table, where: str, default_name: str | None) -> SetupSpec:
     name = table.get("name", default_name)
     if not isinstance(name, str) or not name:
         raise SweepError(f"{where}: name must be a non-empty string, got {name!r}")
-    for flag in SETUP_FLAGS:
+    for flag in [*SETUP_FLAGS, *HORIZON_FLAGS]:
         if not isinstance(table.get(flag, False), bool):
             raise SweepError(f"{where}: {flag} must be true or false, got {table[flag]!r}")
     controller = table.get("controller", Setup().controller)
@@ -182,7 +187,8 @@ def _setup(table, where: str, default_name: str | None) -> SetupSpec:
             f"{where}: time-limit must be a simulated time in s > 0, got {time_limit!r}"
         )
     switches = {field: not table.get(flag, False) for flag, field in SETUP_FLAGS.items()}
-    setup = Setup(controller=controller, **switches)
+    horizon = {field: not table.get(flag, False) for flag, field in HORIZON_FLAGS.items()}
+    setup = Setup(controller=controller, horizon=HorizonConfig(**horizon), **switches)
     return SetupSpec(name, setup, envelope, None if time_limit is None else float(time_limit))
 
 
