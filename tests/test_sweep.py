@@ -14,10 +14,12 @@ from closed_loop.summary import RunSummary
 from experiments.cli import main
 from experiments.comparison import run_planner
 from experiments.scenario import load_scenario
+from experiments.setup import Setup
 from experiments.sweep import RESULTS, cell_tasks, read_rows, run_sweep
 from experiments.sweep_file import SweepError, load_sweep, parse_seeds
 from experiments.sweep_worker import CellKey, run_cell
 from nearlimit import __version__
+from nearlimit.horizon import HorizonConfig
 
 STRAIGHT = """name = "straight"
 start_speed = 8.0
@@ -221,3 +223,25 @@ def test_a_line_cut_short_is_not_a_row(tmp_path):
     row = {"scenario": "esses", "mu": 1.0, "planner": "nlp", "setup": "default", "status": "ok"}
     table.write_text(json.dumps(row) + '\n{"scenario": "esses", "mu"')
     assert read_rows(table) == [row]
+
+
+def test_setup_tables_are_the_flags_of_nearlimit_run(tmp_path):
+    text = (
+        'scenarios = ["esses"]\nplanners = ["nlp"]\n'
+        '[[setup]]\nname = "ours"\n'
+        '[[setup]]\nname = "bare"\ncontroller = "paper"\nno-stitching = true\n'
+        "no-safety-guard = true\nno-road-bounds = true\ntime-limit = 30\n"
+    )
+    ours, bare = cell_tasks(load_sweep(_write(tmp_path, "sweep.toml", text)))
+    assert (ours.key.setup, bare.key.setup) == ("ours", "bare")
+    assert ours.setup == Setup() and ours.time_limit is None
+    expected = Setup(
+        controller="paper",
+        stitching=False,
+        safety_guard=False,
+        horizon=HorizonConfig(road_bounds=False),
+    )
+    assert bare.setup == expected and bare.time_limit == 30.0
+    twice = text.replace('"bare"', '"ours"')
+    with pytest.raises(SweepError, match="each needs its own name"):
+        load_sweep(_write(tmp_path, "twice.toml", twice))
