@@ -98,18 +98,18 @@ class SafetyGuard:
         self.margin = margin
         self.name = planner.name
         self._last_safe: Plan | None = None
-        self._braking = False  # the last plan returned was an emergency plan
+        self._last_emergency: Plan | None = None  # the last plan returned, when an emergency one
 
     def reset(self) -> None:
         self.planner.reset()
         self._last_safe = None
-        self._braking = False
+        self._last_emergency = None
 
     def snapshot(self) -> object:
-        return self.planner.snapshot(), self._last_safe, self._braking
+        return self.planner.snapshot(), self._last_safe, self._last_emergency
 
     def restore(self, snapshot: object) -> None:
-        inner, self._last_safe, self._braking = snapshot
+        inner, self._last_safe, self._last_emergency = snapshot
         self.planner.restore(inner)
 
     def check(self, plan: Plan, request: PlanRequest) -> PlanCheck:
@@ -127,7 +127,7 @@ class SafetyGuard:
         planner's snapshot from before the first solve."""
         self.planner.reset()
         yield "cold start", self.planner.plan(request)
-        if self._braking and request.v0 < STANDING_SPEED:
+        if self._last_emergency is not None and request.v0 < STANDING_SPEED:
             return
         if request.obstacles:
             self.planner.restore(start)
@@ -144,7 +144,7 @@ class SafetyGuard:
         first = self.planner.plan(request)
         verdict = self.check(first, request)
         if verdict.safe:
-            self._last_safe, self._braking = first, False
+            self._last_safe, self._last_emergency = first, None
             return first
         rejected = [(first, verdict.reason)]
         best: tuple[Plan, object] | None = None
@@ -158,11 +158,11 @@ class SafetyGuard:
         if best is not None:
             plan, state = best
             self.planner.restore(state)
-            self._last_safe, self._braking = plan, False
+            self._last_safe, self._last_emergency = plan, None
             return replace(plan, rejected=tuple(rejected))
         self.planner.restore(before)
         emergency = self.emergency_plan(request)
-        self._braking = True
+        self._last_emergency = emergency
         logger.info(
             "%s at t = %.2f s: no plan passed the check (%s); emergency braking",
             self.name,
@@ -172,27 +172,40 @@ class SafetyGuard:
         return replace(emergency, rejected=tuple(rejected))
 
     def emergency_plan(self, request: PlanRequest) -> Plan:
-        """Hardest braking (module docstring): along the last safe plan or the reference when
-        one of them passes the check, else the swerving brake that passes with the most room
-        (:func:`nearlimit.emergency.swerving_brakes`), else the candidate farthest from
-        contact."""
+        """Hardest braking (module docstring), in this order of preference: braking along the
+        last emergency plan (when the last plan returned was one: the manoeuvre goes on), the
+        last safe plan or the reference, the first that passes the check; else the swerving
+        brake that passes with the most room (:func:`nearlimit.emergency.swerving_brakes`);
+        else, of the candidates that keep out of contact, a straight one before a swerve, the
+        one with the most room; else the one with the most room."""
         reference = replace(
             grip_braking_plan(
                 request, "emergency", status="emergency", message="no plan passed the check"
             ),
             emergency=True,
         )
-        straight = [reference]
-        if self._last_safe is not None:
-            start = self._last_safe
-            distance_now = np.interp(request.time, start.t, _travelled(start))
-            xy, course = along(start, distance_now + reference.sigma)
-            straight.insert(0, replace(reference, xy=xy, heading=course))
+        straight = [
+            self._retimed(previous, reference)
+            for previous in (self._last_emergency, self._last_safe)
+            if previous is not None
+        ] + [reference]
         for plan in straight:
             if self.check(plan, request).safe:
                 return plan
-        candidates = straight + swerving_brakes(request, self.half_width, self.car, self.margin)
-        return max(candidates, key=lambda plan: self.room(plan, request))
+        swerves = swerving_brakes(request, self.half_width, self.car, self.margin)
+        ranked = [(self.room(plan, request), 1, plan) for plan in straight]
+        ranked += [(self.room(plan, request), 0, plan) for plan in swerves]
+        passing = [entry for entry in ranked if entry[1] == 0 and entry[0] >= self.margin]
+        if passing:
+            return max(passing, key=lambda entry: entry[0])[2]
+        return max(ranked, key=lambda entry: (entry[0] >= 0.0, entry[1], entry[0]))[2]
+
+    def _retimed(self, previous: Plan, braking: Plan) -> Plan:
+        """``braking``'s speeds along ``previous``'s positions from where the car is on it now
+        (continued straight past its end)."""
+        distance_now = np.interp(braking.t[0], previous.t, _travelled(previous))
+        xy, course = along(previous, distance_now + braking.sigma)
+        return replace(braking, xy=xy, heading=course)
 
     def room(self, plan: Plan, request: PlanRequest) -> float:
         """m, how far ``plan``'s footprint stays from contact: its clearance to the nearest
