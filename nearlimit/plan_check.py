@@ -5,7 +5,11 @@ its stages), the car's footprint rectangle (:class:`nearlimit.car.CarGeometry`, 
 the centre of gravity and turned to the plan's course angle) keeps ``margin`` m from every
 obstacle circle at that obstacle's predicted position at the same time
 (:meth:`~nearlimit.obstacles.CircleObstacle.centre_at`), and each of its corners stays within
-``half_width`` - ``margin`` m of the reference path.
+``half_width`` - ``margin`` m of the reference path. A plan that starts inside the margin
+(the car is already there: stopped near the road's edge or an obstacle) is held to where it
+starts instead: it may not come closer to that obstacle, or farther out toward that edge,
+than at its first sample (never beyond the edge itself); else a car that stopped within the
+margin could never move again.
 
 The course angle is the direction of the planned motion (from the planned positions), not
 the planned heading: the double integrator's heading carries little physical meaning
@@ -110,15 +114,17 @@ def check_plan(
             xy, course, car.half_length, car.half_width, obstacle.centre_at(t), obstacle.radius
         )
         k = int(np.argmin(gaps))
+        kept = min(margin, max(float(gaps[0]), 0.0))  # the margin, or what the start has
         if gaps[k] < clearance:
             clearance = float(gaps[k])
-            if clearance < margin and not reason:
-                reason = (
-                    f"obstacle {index} at t = {t[k]:.2f} s: footprint {-gaps[k]:.2f} m inside"
-                    if gaps[k] < 0
-                    else f"obstacle {index} at t = {t[k]:.2f} s: {gaps[k]:.2f} m from the footprint, less than the margin {margin:.2f} m"
-                )
-    if not reason and worst_offset > half_width - margin:
+        if gaps[k] < kept and not reason:
+            reason = (
+                f"obstacle {index} at t = {t[k]:.2f} s: footprint {-gaps[k]:.2f} m inside"
+                if gaps[k] < 0
+                else f"obstacle {index} at t = {t[k]:.2f} s: {gaps[k]:.2f} m from the footprint, less than the margin {kept:.2f} m"
+            )
+    edge = max(half_width - margin, min(float(offsets[0]), half_width))
+    if not reason and worst_offset > edge:
         k = int(np.argmax(offsets))
-        reason = f"off the road at t = {t[k]:.2f} s: corner {worst_offset:.2f} m from the path (half width {half_width:.2f} m, margin {margin:.2f} m)"
+        reason = f"off the road at t = {t[k]:.2f} s: corner {worst_offset:.2f} m from the path (half width {half_width:.2f} m, kept within {edge:.2f} m)"
     return PlanCheck(not reason, reason, clearance, worst_offset)

@@ -52,6 +52,23 @@ def test_road_edge_is_the_corner_offset_in_closed_form():
     assert not off.safe and "off the road" in off.reason
 
 
+def test_a_plan_that_starts_inside_the_margin_may_stay_but_not_go_farther():
+    # The corner starts 4.9 m out (half width 5, margin 0.25: 0.15 m inside the margin).
+    along_the_edge = straight_plan(4.9 - CAR.half_width)
+    assert check_plan(along_the_edge, ROAD, 5.0, (), CAR, margin=0.25).safe
+    drift = np.column_stack([np.zeros(16), np.linspace(0.0, 0.05, 16)])  # 5 cm to the left
+    outward = replace(along_the_edge, xy=along_the_edge.xy + drift)
+    verdict = check_plan(outward, ROAD, 5.0, (), CAR, margin=0.25)
+    assert not verdict.safe and "kept within 4.90 m" in verdict.reason
+    # Near an obstacle: a car standing 0.1 m from a circle may pull away, not come closer.
+    standing = replace(straight_plan(0.0, speed=0.0), speed=np.zeros(16))
+    beside = CircleObstacle(0.0, CAR.half_width + 0.1 + 1.0, 1.0)
+    assert check_plan(standing, ROAD, 5.0, (beside,), CAR, margin=0.25).safe
+    closer = replace(standing, xy=standing.xy + drift)
+    assert not check_plan(closer, ROAD, 5.0, (beside,), CAR, margin=0.25).safe
+    assert check_plan(closer, ROAD, 5.0, (beside,), CAR, margin=0.0).safe  # no contact
+
+
 def test_obstacle_clearance_is_the_gap_between_body_and_circle_in_closed_form():
     # A circle of radius 1 centred 3 m to the side of the line the car drives along: the
     # gap is 3 - 1 - half_width when the car passes abreast of it.
