@@ -110,7 +110,6 @@ class RunResult:
     unsafe_plans_driven: int  # plans tracked that fail the plan check (nearlimit.plan_check)
     plans_rejected: int  # plans the safety guard rejected before returning another
     emergency_plans: int  # the safety guard's emergency braking plans driven
-    braking_tail_plans: int  # plans driven cut short by a braking tail (nearlimit.contingency)
     solve_times: np.ndarray  # (plans,) s
     path: ReferencePath
     obstacles: tuple[CircleObstacle, ...]
@@ -158,7 +157,7 @@ def run_closed_loop(
         place_obstacle(o, path, margins) for o in obstacles if not o.moving
     )
     moving = tuple(o for o in obstacles if o.moving)
-    unsafe, rejected, emergencies, tails = 0, 0, 0, 0
+    unsafe, rejected, emergencies = 0, 0, 0
     start_xy = path.position(0.0)
     state = plant.rolling_state(
         start_speed, x=float(start_xy[0]), y=float(start_xy[1]), psi=float(path.heading_at(0.0))
@@ -224,7 +223,6 @@ def run_closed_loop(
             failures += not plan.success
             rejected += len(plan.rejected)
             emergencies += plan.emergency
-            tails += bool(np.isfinite(plan.braking_from))
             unsafe += not check_plan(plan, path, half_width, tuple(obstacles), car).safe
         control = controller.step(state, plan, t)
         outputs = plant.outputs(state, control.inputs)
@@ -270,7 +268,6 @@ def run_closed_loop(
         unsafe_plans_driven=unsafe,
         plans_rejected=rejected,
         emergency_plans=emergencies,
-        braking_tail_plans=tails,
         solve_times=np.array(solve_times),
         path=path,
         obstacles=tuple(obstacles),

@@ -47,7 +47,6 @@ class RunSummary:
     unsafe_plans_driven: int  # driven plans that fail the plan check (must be 0 for MPCs)
     plans_rejected: int  # plans the safety guard rejected
     emergency_plans: int  # emergency braking plans driven
-    braking_tail_plans: int  # plans driven cut short by a braking tail (nearlimit.contingency)
     blocked_by: int | None  # 1-based obstacle the car stopped in front of (end_reason stalled)
 
     def to_dict(self) -> dict:
@@ -157,6 +156,5 @@ def summarize(
         unsafe_plans_driven=result.unsafe_plans_driven,
         plans_rejected=result.plans_rejected,
         emergency_plans=result.emergency_plans,
-        braking_tail_plans=result.braking_tail_plans,
         blocked_by=blocking_obstacle(result, clearances),
     )

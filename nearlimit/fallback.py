@@ -127,12 +127,9 @@ def grip_braking(
     lateral_share: float = 0.0,
     share_distance: float = np.inf,
     substeps: int = 10,
-    start: tuple[float, float] | None = None,
-    steps: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The hardest braking the friction ellipse leaves along the reference: arc lengths
-    sigma (n+1,) m and speeds (n+1,) m/s at the request's stages, from the request's state
-    (n = K), or from ``start`` = (sigma, speed) (m from s0, m/s) over ``steps`` = n stages.
+    sigma (K+1,) m and speeds (K+1,) m/s at the request's stages.
 
     At speed v where the path's lateral limit is v_lat = sqrt(a_lat / |kappa|) (the request's
     speed-limit samples), cornering takes the share (v / v_lat)^2 of the lateral semi-axis,
@@ -142,13 +139,12 @@ def grip_braking(
     of paper eq. (11e)). Where the curve asks for all of it, ``GRIP_BRAKING_FLOOR`` |a_min|
     is kept so that the car still slows down."""
     env, dt = request.envelope, request.step / substeps
-    sigma, v = start if start is not None else (0.0, request.v0)
-    v = max(v, 0.0)
+    sigma, v = 0.0, max(request.v0, 0.0)
     sigmas, speeds = [sigma], [v]
-    for _ in range(request.steps if steps is None else steps):
+    for _ in range(request.steps):
         for _ in range(substeps):
             limit = float(np.interp(sigma, request.speed_limit_sigma, request.speed_limit))
-            swerving = sigma - sigmas[0] < share_distance
+            swerving = sigma < share_distance
             share = min((v / max(limit, 1e-6)) ** 2 + lateral_share * swerving, 1.0)
             full = abs(float(env.a_min(v)))
             decel = max(min(env.alpha * np.sqrt(1.0 - share**2), full), GRIP_BRAKING_FLOOR * full)

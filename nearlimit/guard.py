@@ -15,9 +15,7 @@ other starts are tried, each from the planner's state before the first solve:
 3. the other passing side of the nearest obstacle (its parabola mirrored);
 4. a braking guess: the same request with its speed targets lowered to a stop.
 
-The cheapest plan that passes is returned and the planner is left warm from it. With
-``braking_tails`` (off by default), when none passes, the plan that stays safe the longest
-before braking is tried next (:func:`nearlimit.contingency.braking_tail`). When none
+The cheapest plan that passes is returned and the planner is left warm from it. When none
 passes, the guard returns an **emergency plan**: the hardest braking the friction ellipse
 leaves with the path's curvature (:func:`nearlimit.fallback.grip_braking`: braking at
 |a_min| in a curve took the grip the car needed to stay on it, and it ran off the road), along
@@ -35,7 +33,6 @@ from dataclasses import replace
 import numpy as np
 
 from nearlimit.car import CarGeometry
-from nearlimit.contingency import along, braking_tail, travelled
 from nearlimit.emergency import swerving_brakes
 from nearlimit.escape import without_obstacles
 from nearlimit.fallback import grip_braking_plan
@@ -66,6 +63,23 @@ def braking_targets(request: PlanRequest) -> PlanRequest:
     return replace(request, v_max=0.0)
 
 
+def along(plan: Plan, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (n, 2) and course angles (n,) at ``distance`` (n,) m along ``plan``'s
+    positions from its first, continued straight past its end."""
+    step = np.diff(plan.xy, axis=0)
+    cumulative = _travelled(plan)
+    length = np.diff(cumulative)
+    heading = np.where(length > 1e-6, np.arctan2(step[:, 1], step[:, 0]), plan.heading[:-1])
+    inside = np.minimum(distance, cumulative[-1])
+    xy = np.column_stack(
+        [np.interp(inside, cumulative, plan.xy[:, 0]), np.interp(inside, cumulative, plan.xy[:, 1])]
+    )
+    k = np.clip(np.searchsorted(cumulative, inside, side="right") - 1, 0, len(heading) - 1)
+    beyond = (distance - inside)[:, None]
+    course = heading[k]
+    return xy + beyond * np.column_stack([np.cos(course), np.sin(course)]), course
+
+
 class SafetyGuard:
     """``planner`` guarded by the plan check (module docstring); a Planner itself."""
 
@@ -76,14 +90,12 @@ class SafetyGuard:
         half_width: float,
         car: CarGeometry,
         margin: float = CHECK_MARGIN,
-        braking_tails: bool = False,
     ):
         self.planner = planner
         self.path = path
         self.half_width = half_width
         self.car = car
         self.margin = margin
-        self.braking_tails = braking_tails  # try plans cut short by braking before emergencies
         self.name = planner.name
         self._last_safe: Plan | None = None
         self._last_emergency: Plan | None = None  # the last plan returned, when an emergency one
@@ -134,24 +146,20 @@ class SafetyGuard:
         if verdict.safe:
             self._last_safe, self._last_emergency = first, None
             return first
-        tried = [(first, verdict, self.planner.snapshot(), "")]
+        rejected = [(first, verdict.reason)]
+        best: tuple[Plan, object] | None = None
         self.planner.restore(before)
         for name, candidate in self._alternatives(request, before):
-            tried.append((candidate, self.check(candidate, request), self.planner.snapshot(), name))
-        rejected = tuple(
-            (plan, f"{name}: {result.reason}" if name else result.reason)
-            for plan, result, _, name in tried
-            if not result.safe
-        )
-        passing = [(plan, state) for plan, result, state, _ in tried if result.safe]
-        chosen = min(passing, key=lambda pair: _finite_cost(pair[0]), default=None)
-        if chosen is None and self.braking_tails:
-            chosen = self.latest_braking_tail(tried, request)
-        if chosen is not None:
-            plan, state = chosen
+            result = self.check(candidate, request)
+            if not result.safe:
+                rejected.append((candidate, f"{name}: {result.reason}"))
+            elif best is None or candidate.cost < best[0].cost or not np.isfinite(best[0].cost):
+                best = (candidate, self.planner.snapshot())
+        if best is not None:
+            plan, state = best
             self.planner.restore(state)
             self._last_safe, self._last_emergency = plan, None
-            return replace(plan, rejected=rejected)
+            return replace(plan, rejected=tuple(rejected))
         self.planner.restore(before)
         emergency = self.emergency_plan(request)
         self._last_emergency = emergency
@@ -161,27 +169,7 @@ class SafetyGuard:
             request.time,
             rejected[0][1],
         )
-        return replace(emergency, rejected=rejected)
-
-    def latest_braking_tail(self, tried, request: PlanRequest) -> tuple[Plan, object] | None:
-        """Of the (plan, verdict, snapshot, name) tried, the braking tail
-        (:func:`nearlimit.contingency.braking_tail`) that passes the check and keeps its
-        plan the longest (the cheaper plan on a tie), with its snapshot; None when none
-        passes. A tail can pass only if it switches before the plan's first failure."""
-        best, best_key = None, None
-        for plan, verdict, state, _ in tried:
-            if plan.emergency or len(plan.t) != request.steps + 1:
-                continue
-            before_failure = int(np.searchsorted(plan.t, verdict.failure_time_s)) - 1
-            for switch in range(min(before_failure, request.steps - 1), 0, -1):
-                key = (plan.t[switch], -_finite_cost(plan))
-                if best_key is not None and key <= best_key:
-                    break
-                tail = braking_tail(plan, switch, request)
-                if self.check(tail, request).safe:
-                    best, best_key = (tail, state), key
-                    break
-        return best
+        return replace(emergency, rejected=tuple(rejected))
 
     def emergency_plan(self, request: PlanRequest) -> Plan:
         """Hardest braking (module docstring), in this order of preference: braking along the
@@ -215,7 +203,7 @@ class SafetyGuard:
     def _retimed(self, previous: Plan, braking: Plan) -> Plan:
         """``braking``'s speeds along ``previous``'s positions from where the car is on it now
         (continued straight past its end)."""
-        distance_now = np.interp(braking.t[0], previous.t, travelled(previous))
+        distance_now = np.interp(braking.t[0], previous.t, _travelled(previous))
         xy, course = along(previous, distance_now + braking.sigma)
         return replace(braking, xy=xy, heading=course)
 
@@ -228,6 +216,7 @@ class SafetyGuard:
         )
 
 
-def _finite_cost(plan: Plan) -> float:
-    """The plan's cost, infinite when it has none (a fallback)."""
-    return plan.cost if np.isfinite(plan.cost) else np.inf
+def _travelled(plan: Plan) -> np.ndarray:
+    """(K+1,) m travelled along the plan's positions up to each stage."""
+    step = np.diff(plan.xy, axis=0)
+    return np.concatenate([[0.0], np.cumsum(np.hypot(step[:, 0], step[:, 1]))])

@@ -42,7 +42,6 @@ class PlanCheck:
     reason: str  # empty when safe; else what failed first, where and when
     min_obstacle_clearance_m: float  # footprint to the nearest circle (inf without obstacles)
     max_footprint_offset_m: float  # farthest corner from the path, m (road edge at half_width)
-    failure_time_s: float = np.inf  # s, absolute: the first sampled time that fails (inf: none)
 
 
 def sample_times(plan: Plan, spacing: float = CHECK_SPACING) -> np.ndarray:
@@ -102,14 +101,14 @@ def check_plan(
     """The check of the module docstring; obstacles are given at their t = 0 (the run's start)
     and moved to each sampled time of the plan."""
     if not (np.all(np.isfinite(plan.xy)) and np.all(np.isfinite(plan.t))):
-        return PlanCheck(False, "the plan is not finite", -np.inf, np.inf, float(plan.t[0]))
+        return PlanCheck(False, "the plan is not finite", -np.inf, np.inf)
     t = sample_times(plan, spacing)
     xy = plan_positions(plan, t)
     course = course_angles(plan, t)
     hints = plan.s0 + np.interp(t, plan.t, plan.sigma)
     offsets = corner_offsets(path, xy, course, car, s_hint=hints)
     worst_offset = float(offsets.max())
-    clearance, reason, failing = np.inf, "", np.zeros(len(t), dtype=bool)
+    clearance, reason = np.inf, ""
     for index, obstacle in enumerate(obstacles, start=1):
         gaps = footprint_clearance(
             xy, course, car.half_length, car.half_width, obstacle.centre_at(t), obstacle.radius
@@ -118,7 +117,6 @@ def check_plan(
         kept = min(margin, max(float(gaps[0]), 0.0))  # the margin, or what the start has
         if gaps[k] < clearance:
             clearance = float(gaps[k])
-        failing |= gaps < kept
         if gaps[k] < kept and not reason:
             reason = (
                 f"obstacle {index} at t = {t[k]:.2f} s: footprint {-gaps[k]:.2f} m inside"
@@ -126,9 +124,7 @@ def check_plan(
                 else f"obstacle {index} at t = {t[k]:.2f} s: {gaps[k]:.2f} m from the footprint, less than the margin {kept:.2f} m"
             )
     edge = max(half_width - margin, min(float(offsets[0]), half_width))
-    failing |= offsets > edge
     if not reason and worst_offset > edge:
         k = int(np.argmax(offsets))
         reason = f"off the road at t = {t[k]:.2f} s: corner {worst_offset:.2f} m from the path (half width {half_width:.2f} m, kept within {edge:.2f} m)"
-    failure_time = float(t[np.argmax(failing)]) if failing.any() else np.inf
-    return PlanCheck(not reason, reason, clearance, worst_offset, failure_time)
+    return PlanCheck(not reason, reason, clearance, worst_offset)

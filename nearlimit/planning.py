@@ -137,8 +137,6 @@ class Plan:
         default_factory=lambda: np.zeros(0)
     )  # (K,) m/s, the speed the planner aimed at for the states k = 1..K (empty: none)
     emergency: bool = False  # True for the safety guard's emergency braking plan
-    braking_from: float = float("inf")  # s, absolute: from this time on the plan brakes in
-    # place of the planner's own (nearlimit.contingency.braking_tail); inf: the planner's own
     rejected: tuple = field(default=(), compare=False)  # (Plan, reason) pairs the safety
     # guard (nearlimit.guard) rejected for this request before returning this plan
 

@@ -174,8 +174,6 @@ class RerunObserver:
             rec.log("log", rr.TextLog(f"t = {record.time:.2f} s: rejected: {reason}", level="WARN"))
         if plan.emergency:
             rec.log("log", rr.TextLog(f"t = {record.time:.2f} s: emergency plan", level="ERROR"))
-        elif np.isfinite(plan.braking_from):
-            rec.log("log", rr.TextLog(f"t = {record.time:.2f} s: {plan.message}", level="WARN"))
         elif not plan.success or plan.fallback:
             rec.log(
                 "log",

@@ -1,5 +1,4 @@
-"""Emergency plans that steer as well as brake (nearlimit.emergency, nearlimit.guard) and
-plans cut short by a braking tail (nearlimit.contingency)."""
+"""Emergency plans that steer as well as brake (nearlimit.emergency, nearlimit.guard)."""
 
 from __future__ import annotations
 
@@ -7,7 +6,6 @@ import numpy as np
 import pytest
 
 from nearlimit.car import CarGeometry
-from nearlimit.contingency import braking_tail
 from nearlimit.emergency import (
     half_cosine,
     start_offset,
@@ -95,25 +93,3 @@ def test_an_oncoming_obstacle_is_escaped_by_steering_where_braking_alone_hits_it
     assert check_plan(plan, ROAD, 5.0, (oncoming,), CAR, margin=guard.margin).safe
     assert np.max(np.abs(plan.xy[:, 1])) > 2.0  # it moved aside
     assert plan.speed[-1] < plan.speed[0] - 10.0  # and braked
-
-
-def test_a_braking_tail_keeps_the_plan_up_to_the_switch_then_brakes_along_its_path():
-    # A plan at 20 m/s along y = 1 on a straight; from stage 4 on it brakes at the hardest the
-    # envelope allows on a straight (alpha or |a_min(v)|, the smaller) and stays on y = 1.
-    state = np.array([0.0, 1.0, 0.0, 20.0, 0.0, 0.0])
-    request = prepare_request(state, ROAD, ENV, 1.0, (), road_half_width=5.0)
-    plan = straight_plan(1.0, speed=20.0)
-    tail = braking_tail(plan, 4, request)
-    np.testing.assert_array_equal(tail.xy[:5], plan.xy[:5])
-    np.testing.assert_array_equal(tail.speed[:5], plan.speed[:5])
-    assert tail.braking_from == pytest.approx(0.8)
-    np.testing.assert_allclose(tail.xy[:, 1], 1.0, atol=1e-12)
-    decel = -np.diff(tail.speed[4:]) / 0.2
-    moving = tail.speed[5:] > 0.0
-    hardest = np.minimum(ENV.alpha, np.abs(ENV.a_min(tail.speed[4:-1])))
-    np.testing.assert_allclose(decel[moving], hardest[moving], rtol=0.03)
-    # Distance along the path is the integral of the speed (trapezoids, exact for constant
-    # deceleration within a step that does not end at a stop).
-    travelled = np.diff(tail.xy[4:, 0])
-    trapezoids = 0.1 * (tail.speed[4:-1] + tail.speed[5:])
-    np.testing.assert_allclose(travelled[moving], trapezoids[moving], rtol=0.02)

@@ -16,7 +16,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from closed_loop.car import car_geometry
-from nearlimit.contingency import braking_tail
 from nearlimit.envelope import identified_envelope
 from nearlimit.guard import CHECK_MARGIN, SafetyGuard
 from nearlimit.horizon import prepare_request
@@ -98,38 +97,17 @@ def test_guarded_plans_pass_the_check_or_are_emergency_plans(planners, name, sce
 
 
 def test_an_emergency_plan_follows_the_last_safe_plan():
-    """A script whose second plan drives into an obstacle: without braking tails the guard's
-    emergency plan brakes along the first plan's path and passes."""
-    path = ReferencePath.from_segments([Straight(200.0)])
-    obstacle = CircleObstacle(45.0, 0.0, 1.0)
-    guard = SafetyGuard(_Reckless(), path, HALF_WIDTH, CAR)
-    assert not guard.plan(_request(path, 10.0, (obstacle,))).emergency
-    second = guard.plan(_request(path, 10.0, (obstacle,), time=0.1))
-    assert second.emergency
-    assert check_plan(second, path, HALF_WIDTH, (obstacle,), CAR, 0.0).safe
-
-
-def test_a_reckless_plan_is_cut_short_by_a_braking_tail_that_passes():
-    """A script whose second plan drives into an obstacle 45 m ahead at 20 m/s: no start
-    passes, but the car can still stop short of it after keeping the plan a while, so the
-    guard returns that plan with a braking tail, and it passes."""
+    """A script whose second plan drives into an obstacle: the guard's emergency plan brakes
+    along the first plan's path and passes."""
     path = ReferencePath.from_segments([Straight(200.0)])
     obstacle = CircleObstacle(45.0, 0.0, 1.0)
     request = _request(path, 10.0, (obstacle,))
-    guard = SafetyGuard(_Reckless(), path, HALF_WIDTH, CAR, braking_tails=True)
+    guard = SafetyGuard(_Reckless(), path, HALF_WIDTH, CAR)
     first = guard.plan(request)
-    assert not first.emergency and first.braking_from == np.inf
-    again = _request(path, 10.0, (obstacle,), time=0.1)
-    second = guard.plan(again)
-    assert not second.emergency and np.isfinite(second.braking_from)
+    assert not first.emergency
+    second = guard.plan(replace(_request(path, 10.0, (obstacle,), time=0.1)))
+    assert second.emergency
     assert check_plan(second, path, HALF_WIDTH, (obstacle,), CAR, 0.0).safe
-    # The latest switch that passes: one stage later, the tail does not.
-    later = braking_tail(second.rejected[0][0], _stage(second, second.braking_from) + 1, again)
-    assert not check_plan(later, path, HALF_WIDTH, (obstacle,), CAR, CHECK_MARGIN).safe
-
-
-def _stage(plan, time):
-    return int(np.argmin(np.abs(plan.t - time)))
 
 
 class _Reckless:

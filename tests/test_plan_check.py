@@ -157,15 +157,13 @@ def test_the_guard_returns_a_safe_alternative_and_lists_what_it_rejected():
 
 
 def test_the_emergency_plan_passes_whenever_the_previous_plan_did():
-    # A wall of obstacles 40 m ahead: every scripted plan leaves the road; the previous plan
-    # (braking short of the wall) passed. The emergency plan brakes along it and passes too.
+    # A wall of obstacles 40 m ahead: every scripted plan drives into it; the previous plan
+    # (braking short of it) passed. The emergency plan brakes along it and passes too.
     wall = tuple(CircleObstacle(40.0, y, 1.0) for y in np.arange(-5.0, 5.1, 1.5))
     first = straight_plan(0.0, speed=5.0)
     assert check_plan(first, ROAD, 5.0, wall, CAR).safe  # 15 m in 3 s: short of the wall
-    # Off the road from its first stage on, so that no braking tail of it can pass either.
-    off_road = straight_plan(0.0, speed=20.0, t0=0.2)
-    off_road = replace(off_road, xy=off_road.xy + np.array([[0.0, 0.0]] + [[0.0, 6.0]] * 15))
-    guard = SafetyGuard(_Scripted([first] + [off_road] * 10), ROAD, 5.0, CAR)
+    into_the_wall = straight_plan(0.0, speed=20.0, t0=0.2)
+    guard = SafetyGuard(_Scripted([first] + [into_the_wall] * 10), ROAD, 5.0, CAR)
     assert guard.plan(_request(wall, speed=5.0)) is first
     emergency = guard.plan(_request(wall, time=0.2, speed=20.0))
     assert emergency.emergency
