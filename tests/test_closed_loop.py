@@ -198,12 +198,12 @@ README_NLP_OVER_QSS_TRACKER = 1.006
 # paper-obstacles, nlp, with the safety guard, the road corridor and the opened parabolas
 # (the defaults): the README's `nearlimit compare paper-obstacles` row.
 DESIGN_PAPER_OBSTACLES_NLP = {
-    "lap_s": 44.2,
-    "lap_ratio": 1.30,
-    "mean_speed": 12.67,
-    "clearance": 0.95,
-    "rms": 1.337,
-    "max_error": 3.098,
+    "lap_s": 43.3,
+    "lap_ratio": 1.27,
+    "mean_speed": 12.93,
+    "clearance": 1.05,
+    "rms": 1.321,
+    "max_error": 3.128,
 }
 LAP_S_ABS = 0.1  # s: the README's lap times are printed to 0.1 s
 
