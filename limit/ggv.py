@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -161,8 +162,8 @@ class GGVDiagram:
             raise GGVError(f"{source}: {err}") from None
 
     def save(self, path: str | Path) -> None:
-        """Write the g-g-v file (JSON)."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+        """Write the g-g-v file (JSON), atomically (:func:`write_atomically`)."""
+        write_atomically(Path(path), json.dumps(self.to_dict(), indent=1) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> GGVDiagram:
@@ -179,3 +180,12 @@ def shipped_ggv() -> GGVDiagram:
     """The default car's g-g-v diagram at mu = 1 (BMW 320i plant), shipped in limit/data."""
     resource = resources.files("limit") / "data" / SHIPPED_GGV_FILE
     return GGVDiagram.from_dict(json.loads(resource.read_text()), source=str(resource))
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder renamed over it:
+    a reader (another sweep worker filling the same cache) sees the old file or the whole new
+    one, never half of it."""
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary.write_text(text)
+    os.replace(temporary, path)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from limit.ggv import GGVDiagram, shipped_ggv
+from limit.ggv import GGVDiagram, shipped_ggv, write_atomically
 from nearlimit.path import ReferencePath
 from nearlimit.qss import SpeedProfile, limits_profile
 
@@ -115,5 +115,5 @@ def limit_lap(
             "accel": profile.accel.tolist(),
             "top_speed_reached": capped,
         }
-        file.write_text(json.dumps(data))
+        write_atomically(file, json.dumps(data))
     return lap
