@@ -231,14 +231,10 @@ def _scenario(args: argparse.Namespace):
     """The scenario the options name, with ``--mu`` in place of its own friction if given."""
     from dataclasses import replace
 
-    from experiments.scenario import ScenarioError, load_scenario
+    from experiments.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    if args.mu is None:
-        return scenario
-    if not 0 < args.mu <= 2.0:  # as a scenario's own mu (also refuses NaN)
-        raise ScenarioError(f"--mu must be a road friction in (0, 2], got {args.mu}")
-    return replace(scenario, mu=args.mu)
+    return scenario if args.mu is None else replace(scenario, mu=args.mu)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -558,7 +554,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--mu",
-        type=float,
+        type=_friction,
         default=None,
         help="road friction, in place of the scenario's own (the envelope is scaled to it)",
     )

@@ -46,9 +46,6 @@ def summary_start_speed(_path) -> float:
     ("args", "message"),
     [
         (["--envelope", "no-such-envelope"], "neither a preset"),
-        (["--mu", "-0.5"], "--mu must be"),
-        (["--mu", "3"], "--mu must be"),
-        (["--mu", "nan"], "--mu must be"),
         (["--controller", "paper", "--planner", "no-such-planner"], "unknown planner"),
     ],
 )
@@ -56,6 +53,14 @@ def test_bad_options_get_a_message_naming_them(args, message, capsys, tmp_path):
     code = main(["run", "paper-lap", *args, "--time-limit", "1", "--out", str(tmp_path)])
     assert code == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("mu", ["-0.5", "3", "nan", "wet"])
+def test_a_bad_mu_is_refused_by_the_parser_naming_it(mu, capsys, tmp_path):
+    with pytest.raises(SystemExit) as stop:
+        main(["run", "paper-lap", "--mu", mu, "--time-limit", "1", "--out", str(tmp_path)])
+    assert stop.value.code == 2
+    assert "argument --mu: must be" in capsys.readouterr().err
 
 
 def test_help_lists_every_builtin_scenario_and_planner(capsys, monkeypatch):
