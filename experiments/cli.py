@@ -321,6 +321,7 @@ def _cmd_limit(args: argparse.Namespace) -> int:
         f"({qss.lap_time / lap.lap_time:.3f}x), top speed {lap.profile.speed.max():.1f} m/s"
         + (" (the diagram's top speed)" if lap.top_speed_reached else "")
     )
+    offline = _offline_limit(scenario, ggv) if scenario.obstacles else None
     if args.json:
         report = {
             "scenario": scenario.name,
@@ -332,10 +333,67 @@ def _cmd_limit(args: argparse.Namespace) -> int:
             "top_speed_reached": lap.top_speed_reached,
             "s": lap.profile.s.tolist(),
             "speed": lap.profile.speed.tolist(),
+            "offline": None if offline is None else _offline_report(offline),
         }
         Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
         print(f"wrote {args.json}")
     return 0
+
+
+def _offline_limit(scenario, ggv):
+    """The obstacle-aware minimum time of ``scenario`` on ``ggv``, printed."""
+    from closed_loop.car import car_geometry
+    from limit.offline import offline_lap
+    from sim.vehicle import VehicleParams
+
+    offline = offline_lap(
+        scenario.path,
+        scenario.mu,
+        scenario.start_speed,
+        scenario.half_width,
+        scenario.obstacles,
+        car_geometry(VehicleParams()),
+        ggv,
+    )
+    if offline.trajectory is None:
+        print(f"{scenario.name}: no obstacle-aware trajectory: {offline.message}")
+        return offline
+    sides = " ".join("L" if side > 0 else "R" for side in offline.trajectory.sides)
+    print(
+        f"{scenario.name}: obstacle-aware minimum time {offline.lap_time:.2f} s "
+        f"(road half width {scenario.half_width:g} m, {len(scenario.obstacles)} obstacles "
+        f"passed {sides}; footprint {offline.min_clearance_m:.2f} m from the nearest, "
+        f"{offline.max_footprint_offset_m:.2f} m from the path at most), "
+        f"{offline.lap_time / offline.clear.lap_time:.3f}x the clear path's limit lap; "
+        f"best of {offline.starts} starts, solved in {offline.solve_time_s:.0f} s"
+    )
+    return offline
+
+
+def _offline_report(offline) -> dict:
+    """The ``offline`` object of ``nearlimit limit SCENARIO --json`` (docs/design.md)."""
+    trajectory = offline.trajectory
+    report = {
+        "min_time_s": offline.lap_time,
+        "message": offline.message,
+        "starts": offline.starts,
+        "solve_time_s": offline.solve_time_s,
+        "min_clearance_m": offline.min_clearance_m if trajectory is not None else None,
+        "max_footprint_offset_m": (
+            offline.max_footprint_offset_m if trajectory is not None else None
+        ),
+    }
+    if trajectory is not None:
+        report |= {
+            "sides": list(trajectory.sides),
+            "s": trajectory.s.tolist(),
+            "t": trajectory.time.tolist(),
+            "x": trajectory.xy[:, 0].tolist(),
+            "y": trajectory.xy[:, 1].tolist(),
+            "lateral": trajectory.lateral.tolist(),
+            "speed": trajectory.speed.tolist(),
+        }
+    return report
 
 
 def _limit_ggv(args: argparse.Namespace) -> int:
@@ -741,7 +799,7 @@ def build_parser() -> argparse.ArgumentParser:
     limit = sub.add_parser(
         "limit",
         help="the car's true limit: `limit ggv` (the plant's g-g-v diagram) or `limit SCENARIO` "
-        "(the minimum lap time on it)",
+        "(the minimum lap time on it; with obstacles also the obstacle-aware minimum time)",
     )
     limit.add_argument(
         "target", help="ggv, or a built-in scenario or scenario TOML file for its limit lap"

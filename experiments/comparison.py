@@ -13,6 +13,7 @@ from experiments.planners import make_planner
 from experiments.scenario import Scenario
 from experiments.setup import Setup
 from limit.lap import LimitLap, limit_lap
+from limit.offline import OfflineLap, offline_lap
 from nearlimit.envelope import AccelerationEnvelope, load_envelope
 from nearlimit.planning import Planner
 from nearlimit.qss import SpeedProfile, qss_profile
@@ -30,6 +31,8 @@ class Comparison:
     qss: SpeedProfile
     lateral_accel: float  # m/s^2, the envelope's beta at the scenario's mu
     limit: LimitLap  # the car's limit lap (limit.lap)
+    offline: OfflineLap | None  # the obstacle-aware minimum time (limit.offline); None
+    # without obstacles
 
 
 EnvelopeChoice = str | Path | AccelerationEnvelope  # a preset name, an envelope file, or one
@@ -89,7 +92,6 @@ def run_planner(
         progress=progress,
         half_width=scenario.half_width,
     )
-    limit = limit_lap(scenario.path, scenario.mu, scenario.start_speed)
     summary = summarize(
         result,
         scenario.name,
@@ -98,7 +100,7 @@ def run_planner(
         scenario.mu,
         scenario.start_speed,
         vehicle,
-        limit_lap_time=limit.lap_time,
+        limit_lap_time=limit_lap_time(scenario),
     )
     return result, summary
 
@@ -125,4 +127,27 @@ def compare_planners(
         qss_profile(scenario.path, scaled, scenario.start_speed),
         scaled.beta,
         limit_lap(scenario.path, scenario.mu, scenario.start_speed),
+        scenario_offline_lap(scenario) if scenario.obstacles else None,
     )
+
+
+def scenario_offline_lap(scenario: Scenario) -> OfflineLap:
+    """The obstacle-aware minimum time of ``scenario`` for the default car
+    (:func:`limit.offline.offline_lap`, cached)."""
+    return offline_lap(
+        scenario.path,
+        scenario.mu,
+        scenario.start_speed,
+        scenario.half_width,
+        scenario.obstacles,
+        car_geometry(VehicleParams()),
+    )
+
+
+def limit_lap_time(scenario: Scenario) -> float | None:
+    """The run summary's ``limit_lap_time_s``, s: with obstacles the obstacle-aware minimum
+    time (None when no trajectory reaches the end, e.g. a closed road), else the clear
+    path's limit lap."""
+    if scenario.obstacles:
+        return scenario_offline_lap(scenario).lap_time
+    return limit_lap(scenario.path, scenario.mu, scenario.start_speed).lap_time
