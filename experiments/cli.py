@@ -292,6 +292,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         json.dumps([s.to_dict() for s in summaries], indent=2) + "\n"
     )
     print(f"{scenario.name}: QSS lap {qss.lap_time:.1f} s, limit lap {limit.lap_time:.1f} s")
+    if scenario.obstacles:
+        print(_offline_line(scenario, summaries))
     print(summary_table(summaries))
     print(
         f"wrote comparison.json, per-planner summaries and traces, and {len(figures)} figures in {out}"
@@ -338,6 +340,22 @@ def _cmd_limit(args: argparse.Namespace) -> int:
         Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
         print(f"wrote {args.json}")
     return 0
+
+
+def _offline_line(scenario, summaries) -> str:
+    """The compare header's obstacle-aware minimum time and each finished lap's ratio to it."""
+    from experiments.comparison import scenario_offline_lap
+
+    offline = scenario_offline_lap(scenario)
+    if offline.trajectory is None:
+        return f"{scenario.name}: no obstacle-aware trajectory: {offline.message}"
+    ratios = ", ".join(
+        f"{s.planner} {s.sim_time_s / offline.lap_time:.2f}x" for s in summaries if s.finished
+    )
+    return (
+        f"{scenario.name}: obstacle-aware minimum time {offline.lap_time:.1f} s "
+        f"(limit.offline); finished laps over it: {ratios or 'none'}"
+    )
 
 
 def _offline_limit(scenario, ggv):

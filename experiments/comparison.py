@@ -144,10 +144,9 @@ def scenario_offline_lap(scenario: Scenario) -> OfflineLap:
     )
 
 
-def limit_lap_time(scenario: Scenario) -> float | None:
-    """The run summary's ``limit_lap_time_s``, s: with obstacles the obstacle-aware minimum
-    time (None when no trajectory reaches the end, e.g. a closed road), else the clear
-    path's limit lap."""
-    if scenario.obstacles:
-        return scenario_offline_lap(scenario).lap_time
+def limit_lap_time(scenario: Scenario) -> float:
+    """The run summary's ``limit_lap_time_s``, s: the clear path's limit lap, obstacles or
+    not. The obstacle-aware minimum time (:func:`scenario_offline_lap`) takes about two
+    minutes per scenario on a cold cache: ``nearlimit compare`` and ``nearlimit limit`` report
+    it once per scenario, not every run (a sweep of random scenarios, the tests)."""
     return limit_lap(scenario.path, scenario.mu, scenario.start_speed).lap_time
