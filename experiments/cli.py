@@ -360,19 +360,9 @@ def _offline_line(scenario, summaries) -> str:
 
 def _offline_limit(scenario, ggv):
     """The obstacle-aware minimum time of ``scenario`` on ``ggv``, printed."""
-    from closed_loop.car import car_geometry
-    from limit.offline import offline_lap
-    from sim.vehicle import VehicleParams
+    from experiments.comparison import scenario_offline_lap
 
-    offline = offline_lap(
-        scenario.path,
-        scenario.mu,
-        scenario.start_speed,
-        scenario.half_width,
-        scenario.obstacles,
-        car_geometry(VehicleParams()),
-        ggv,
-    )
+    offline = scenario_offline_lap(scenario, ggv)
     if offline.trajectory is None:
         print(f"{scenario.name}: no obstacle-aware trajectory: {offline.message}")
         return offline

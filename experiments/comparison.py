@@ -12,6 +12,7 @@ from controllers.by_name import make_controller
 from experiments.planners import make_planner
 from experiments.scenario import Scenario
 from experiments.setup import Setup
+from limit.ggv import GGVDiagram
 from limit.lap import LimitLap, limit_lap
 from limit.offline import OfflineLap, offline_lap
 from nearlimit.envelope import AccelerationEnvelope, load_envelope
@@ -131,9 +132,9 @@ def compare_planners(
     )
 
 
-def scenario_offline_lap(scenario: Scenario) -> OfflineLap:
-    """The obstacle-aware minimum time of ``scenario`` for the default car
-    (:func:`limit.offline.offline_lap`, cached)."""
+def scenario_offline_lap(scenario: Scenario, ggv: GGVDiagram | None = None) -> OfflineLap:
+    """The obstacle-aware minimum time of ``scenario`` for the default car on ``ggv`` (default:
+    the car's diagram at the scenario's mu; :func:`limit.offline.offline_lap`, cached)."""
     return offline_lap(
         scenario.path,
         scenario.mu,
@@ -141,6 +142,7 @@ def scenario_offline_lap(scenario: Scenario) -> OfflineLap:
         scenario.half_width,
         scenario.obstacles,
         car_geometry(VehicleParams()),
+        ggv,
     )
 
 
