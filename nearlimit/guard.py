@@ -22,7 +22,8 @@ leaves with the path's curvature (:func:`nearlimit.fallback.grip_braking`: braki
 the last plan that passed (its path, re-timed) or along the reference, the first that passes
 the check; when neither does, the brake that also steers clear (:mod:`nearlimit.emergency`:
 an oncoming obstacle is not escaped by braking alone). It is flagged ``emergency=True``.
-Every rejected plan and its reason travel with the returned plan (``Plan.rejected``), for the run summary and Rerun.
+Every rejected plan and its reason travel with the returned plan (``Plan.rejected``), for
+the run summary and Rerun.
 """
 
 from __future__ import annotations
@@ -189,12 +190,14 @@ class SafetyGuard:
             for previous in (self._last_emergency, self._last_safe)
             if previous is not None
         ] + [reference]
+        ranked = []
         for plan in straight:
-            if self.check(plan, request).safe:
+            verdict = self.check(plan, request)
+            if verdict.safe:
                 return plan
+            ranked.append((self.room(verdict), 1, plan))
         swerves = swerving_brakes(request, self.half_width, self.car, self.margin)
-        ranked = [(self.room(plan, request), 1, plan) for plan in straight]
-        ranked += [(self.room(plan, request), 0, plan) for plan in swerves]
+        ranked += [(self.room(self.check(plan, request)), 0, plan) for plan in swerves]
         passing = [entry for entry in ranked if entry[1] == 0 and entry[0] >= self.margin]
         if passing:
             return max(passing, key=lambda entry: entry[0])[2]
@@ -207,10 +210,9 @@ class SafetyGuard:
         xy, course = along(previous, distance_now + braking.sigma)
         return replace(braking, xy=xy, heading=course)
 
-    def room(self, plan: Plan, request: PlanRequest) -> float:
-        """m, how far ``plan``'s footprint stays from contact: its clearance to the nearest
-        obstacle or to the road's edge, the smaller (negative: inside or beyond)."""
-        verdict = self.check(plan, request)
+    def room(self, verdict: PlanCheck) -> float:
+        """m, how far a checked plan's footprint stays from contact: its clearance to the
+        nearest obstacle or to the road's edge, the smaller (negative: inside or beyond)."""
         return min(
             verdict.min_obstacle_clearance_m, self.half_width - verdict.max_footprint_offset_m
         )
