@@ -23,6 +23,7 @@ import numpy as np
 
 from nearlimit.car import CarGeometry
 from nearlimit.fallback import grip_braking, plan_along_reference
+from nearlimit.plan_check import stage_courses
 from nearlimit.planning import DI, Plan, PlanRequest
 
 LATERAL_SHARES = (0.5, 0.8)  # shares of the ellipse's lateral semi-axis the swerves use
@@ -111,7 +112,5 @@ def _course(xy: np.ndarray, path_heading: np.ndarray) -> np.ndarray:
     """(K+1,) rad: the direction of motion between the positions ``xy`` (K+1, 2), the path's
     heading where the plan stands still (less than 1 cm between stages); the last stage keeps
     the one before it."""
-    step = np.diff(xy, axis=0)
-    moving = np.hypot(step[:, 0], step[:, 1]) > 0.01
-    course = np.where(moving, np.arctan2(step[:, 1], step[:, 0]), path_heading[:-1])
+    course = stage_courses(xy, path_heading)
     return np.unwrap(np.concatenate([course, course[-1:]]))

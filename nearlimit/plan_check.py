@@ -50,12 +50,18 @@ def sample_times(plan: Plan, spacing: float = CHECK_SPACING) -> np.ndarray:
     return np.linspace(plan.t[0], plan.t[-1], count)
 
 
-def course_angles(plan: Plan, t: np.ndarray) -> np.ndarray:
-    """(n,) rad: direction of the planned motion at times ``t``; the planned heading where the
-    plan stands still (less than 1 cm between stages)."""
-    step = np.diff(plan.xy, axis=0)
+def stage_courses(xy: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """(K,) rad: the direction of motion from each stage of ``xy`` (K+1, 2) m to the next;
+    ``heading`` (K+1,) rad where the plan stands still (less than 1 cm between stages)."""
+    step = np.diff(xy, axis=0)
     moving = np.hypot(step[:, 0], step[:, 1]) > 0.01
-    angle = np.where(moving, np.arctan2(step[:, 1], step[:, 0]), plan.heading[:-1])
+    return np.where(moving, np.arctan2(step[:, 1], step[:, 0]), heading[:-1])
+
+
+def course_angles(plan: Plan, t: np.ndarray) -> np.ndarray:
+    """(n,) rad: direction of the planned motion at times ``t`` (:func:`stage_courses`, the
+    planned heading where the plan stands still)."""
+    angle = stage_courses(plan.xy, plan.heading)
     k = np.clip(np.searchsorted(plan.t, t, side="right") - 1, 0, len(angle) - 1)
     return angle[k]
 
