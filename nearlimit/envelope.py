@@ -63,11 +63,11 @@ class AccelerationEnvelope:
 
     def a_min(self, v0):
         """Lower bound of u_x at initial speed v0 (m/s), m/s^2 (paper Fig. 4)."""
-        return np.polynomial.polynomial.polyval(v0, self.a_min_coeffs)
+        return _horner(self.a_min_coeffs, v0)
 
     def a_max(self, v0):
         """Upper bound of u_x at initial speed v0 (m/s), m/s^2 (paper Fig. 4)."""
-        return np.polynomial.polynomial.polyval(v0, self.a_max_coeffs)
+        return _horner(self.a_max_coeffs, v0)
 
     def scaled(self, mu: float) -> AccelerationEnvelope:
         """The envelope at road friction ``mu``: force-limited terms scale by mu / mu_ref.
@@ -157,6 +157,16 @@ class AccelerationEnvelope:
         except (OSError, json.JSONDecodeError) as err:
             raise EnvelopeError(f"{path}: cannot read envelope file: {err}") from None
         return cls.from_dict(data, source=str(path))
+
+
+def _horner(coeffs_lowest_first: tuple[float, ...], x):
+    """The polynomial sum_k c_k x^k at x (a float, an array, or a CasADi symbol) by Horner's
+    rule: the same value as numpy's ``polyval``, without its array overhead on a float (the
+    QSS passes evaluate the bounds once per sample)."""
+    result = 0.0
+    for c in reversed(coeffs_lowest_first):
+        result = result * x + c
+    return result
 
 
 def paper_envelope() -> AccelerationEnvelope:

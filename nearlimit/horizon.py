@@ -37,7 +37,7 @@ from nearlimit.obstacles import PlacedObstacle
 from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
-from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline
+from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline_uniform
 from nearlimit.swerve import SWERVE_SHARE, swerve_parabola, swerve_zones
 from numerics.constants import GRAVITY
 
@@ -170,8 +170,7 @@ def prepare_request(
         ref_x = fit_polynomial(sigma_fit, xy_fit[:, 0], config.fit_order)
         ref_y = fit_polynomial(sigma_fit, xy_fit[:, 1], config.fit_order)
     else:
-        ref_x = fit_spline(sigma_fit, xy_fit[:, 0], config.spline_pieces)
-        ref_y = fit_spline(sigma_fit, xy_fit[:, 1], config.spline_pieces)
+        ref_x, ref_y = fit_spline_uniform(window[0], window[1], xy_fit, config.spline_pieces)
 
     if config.kappa_source == "path":
         kappa_max = path.max_abs_curvature(s0, min(s0 + horizon_length, path.length))

@@ -296,22 +296,32 @@ class ReferencePath:
         # Newton steps on (p - position(s)) . tangent(s) = 0 against the interpolated heading
         # and curvature: removes the polyline's discretization error (mm at 0.05 m spacing).
         for _ in range(2):
-            h = self.heading_at(s_out)
+            foot, h, kappa = self._frame(s_out)
             tangent = np.column_stack([np.cos(h), np.sin(h)])
-            offset = pts - self.position(s_out)
+            offset = pts - foot
             along = np.einsum("ij,ij->i", offset, tangent)
             e_out = tangent[:, 0] * offset[:, 1] - tangent[:, 1] * offset[:, 0]
-            s_out = np.clip(
-                s_out + along / np.maximum(1.0 - self.curvature_at(s_out) * e_out, 0.1),
-                0.0,
-                self.length,
-            )
-        h = self.heading_at(s_out)
-        offset = pts - self.position(s_out)
+            s_out = np.clip(s_out + along / np.maximum(1.0 - kappa * e_out, 0.1), 0.0, self.length)
+        foot, h, _ = self._frame(s_out)
+        offset = pts - foot
         e_out = np.cos(h) * offset[:, 1] - np.sin(h) * offset[:, 0]
         if np.ndim(xy) == 1:
             return s_out[0], e_out[0]
         return s_out, e_out
+
+    def _frame(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position (..., 2), heading (...) and curvature (...) at arc lengths s (...) inside
+        [0, length], m, interpolated between samples as :meth:`position`, :meth:`heading_at` and
+        :meth:`curvature_at` do, with one search for all three."""
+        i = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
+        w = (s - self.s[i]) / (self.s[i + 1] - self.s[i])
+
+        def lerp(values):
+            return values[i] + w.reshape(w.shape + (1,) * (values.ndim - 1)) * (
+                values[i + 1] - values[i]
+            )
+
+        return lerp(self.xy), lerp(self.heading), lerp(self.curvature)
 
     def extended_offset_point(self, s, lateral=0.0) -> np.ndarray:
         """:meth:`offset_point` with the path continued straight beyond both ends (along its
@@ -319,16 +329,17 @@ class ReferencePath:
         path goes past the path's end."""
         s = np.asarray(s, dtype=float)
         inside = np.clip(s, 0.0, self.length)
-        heading = self.heading_at(inside)
+        foot, heading, _ = self._frame(inside)
         tangent = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
-        across = np.broadcast_to(np.asarray(lateral, dtype=float), inside.shape)
-        return self.offset_point(inside, across) + (s - inside)[..., None] * tangent
+        normal = np.stack([-tangent[..., 1], tangent[..., 0]], axis=-1)
+        across = np.asarray(lateral, dtype=float)[..., None]
+        return foot + across * normal + (s - inside)[..., None] * tangent
 
     def offset_point(self, s, lateral) -> np.ndarray:
         """The point at arc length s shifted by ``lateral`` m to the left of the path, (..., 2)."""
-        h = self.heading_at(s)
+        foot, h, _ = self._frame(self._clip(s))
         normal = np.stack([-np.sin(h), np.cos(h)], axis=-1)
-        return self.position(s) + np.asarray(lateral, dtype=float)[..., None] * normal
+        return foot + np.asarray(lateral, dtype=float)[..., None] * normal
 
 
 def paper_path(spacing: float = 0.05) -> ReferencePath:

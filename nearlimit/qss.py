@@ -15,6 +15,7 @@ Under the car's own g-g-v diagram (:mod:`limit`): :func:`limits_profile`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
@@ -65,15 +66,15 @@ def speed_passes(
     the speed limits (n,) m/s: the speeds (n,), m/s. ``accel_available(i, v)`` is the
     tangential acceleration (m/s^2, negative where the car cannot hold its speed) at sample
     i and speed v, ``brake_available(i, v)`` the deceleration (m/s^2, >= 0)."""
-    ds = np.diff(s)
-    v = np.array(speed_limit, dtype=float)
+    ds = np.diff(s).tolist()  # Python floats: the passes are sequential, numpy scalars slow
+    v = np.array(speed_limit, dtype=float).tolist()
     v[0] = min(v[0], start_speed)
-    for i in range(len(s) - 1):
+    for i in range(len(ds)):
         reach = v[i] ** 2 + 2 * accel_available(i, v[i]) * ds[i]
-        v[i + 1] = min(v[i + 1], np.sqrt(max(reach, 0.0)))
-    for i in range(len(s) - 2, -1, -1):
-        v[i] = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * brake_available(i + 1, v[i + 1]) * ds[i]))
-    return v
+        v[i + 1] = min(v[i + 1], math.sqrt(max(reach, 0.0)))
+    for i in range(len(ds) - 1, -1, -1):
+        v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2 * brake_available(i + 1, v[i + 1]) * ds[i]))
+    return np.array(v)
 
 
 def limited_speeds(
@@ -87,9 +88,11 @@ def limited_speeds(
     the lateral speed limit ``lateral_limit`` (n,) m/s = sqrt(beta / |kappa|): the speeds (n,),
     m/s. Braking uses ``braking_share`` of a_min(v)."""
 
+    limit = np.asarray(lateral_limit, dtype=float).tolist()
+
     def available(i, v, bound, share):
-        lateral = min((v / lateral_limit[i]) ** 2, 1.0)
-        ellipse = envelope.alpha * np.sqrt(1.0 - lateral**2)
+        lateral = min((v / limit[i]) ** 2, 1.0)
+        ellipse = envelope.alpha * math.sqrt(1.0 - lateral**2)
         return share * min(ellipse, abs(float(bound(v))))
 
     return speed_passes(

@@ -11,9 +11,12 @@ metres apart (a fixed number of pieces over the window). Both are a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import PPoly, make_lsq_spline
+from scipy.interpolate import BSpline, PPoly, make_lsq_spline
+
+_SPLINE_DEGREE = 3  # cubic, C2
 
 
 @dataclass(frozen=True)
@@ -82,11 +85,68 @@ def fit_spline(sigma: np.ndarray, values: np.ndarray, pieces: int) -> PiecewiseP
     A fixed piece count keeps the planners' parameter vectors one size at every speed.
     """
     start, end = float(sigma[0]), float(sigma[-1])
+    spline = make_lsq_spline(sigma, values, _clamped_knots(start, end, pieces), k=_SPLINE_DEGREE)
+    return _piecewise(PPoly.from_spline(spline))
+
+
+def fit_spline_uniform(
+    start: float, end: float, values: np.ndarray, pieces: int
+) -> tuple[PiecewisePolynomial, ...]:
+    """:func:`fit_spline` of each column of ``values`` (n, m), sampled at n equally spaced
+    sigma from ``start`` to ``end`` (m): m piecewise polynomials, the same fits.
+
+    The least-squares fit is linear in the samples, so on an equally spaced grid it is one
+    operator per (n, pieces), computed once (:func:`_uniform_fit_operator`, in the grid's unit
+    variable u = (sigma - start) / (end - start)) and applied as a matrix product; the
+    coefficient of (sigma - knot)^k is the unit one divided by (end - start)^k.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or values.shape[0] < pieces + _SPLINE_DEGREE:
+        raise ValueError(
+            f"a {pieces}-piece cubic spline needs (n, m) values with n >= {pieces + _SPLINE_DEGREE}"
+            f" samples, got shape {values.shape}"
+        )
+    length = float(end - start)
+    unit_coeffs = _uniform_fit_operator(values.shape[0], pieces) @ values  # (pieces * 4, m)
+    scale = length ** -np.arange(_SPLINE_DEGREE + 1)
+    knots = start + length * np.linspace(0.0, 1.0, pieces + 1)
+    return tuple(
+        PiecewisePolynomial(knots, unit_coeffs[:, column].reshape(pieces, -1) * scale)
+        for column in range(values.shape[1])
+    )
+
+
+def _clamped_knots(start: float, end: float, pieces: int) -> np.ndarray:
+    """The B-spline knot vector of ``pieces`` equal pieces on [start, end], ends repeated."""
     breaks = np.linspace(start, end, pieces + 1)
-    k = 3
-    t = np.concatenate([[start] * k, breaks, [end] * k])
-    spline = make_lsq_spline(sigma, values, t, k=k)
-    pp = PPoly.from_spline(spline)
+    return np.concatenate([[start] * _SPLINE_DEGREE, breaks, [end] * _SPLINE_DEGREE])
+
+
+def _piecewise(pp: PPoly) -> PiecewisePolynomial:
+    """scipy's piecewise polynomial (highest order first, empty end pieces) as ours."""
     keep = np.flatnonzero(np.diff(pp.x) > 0)
-    coeffs = pp.c[::-1, keep].T  # scipy stores highest order first
+    coeffs = pp.c[::-1, keep].T
     return PiecewisePolynomial(np.concatenate([pp.x[keep], [pp.x[keep[-1] + 1]]]), coeffs)
+
+
+@lru_cache(maxsize=256)
+def _uniform_fit_operator(samples: int, pieces: int) -> np.ndarray:
+    """(pieces * 4, samples): equally spaced samples on [0, 1] to the least-squares cubic
+    spline's piece coefficients (piece-major, lowest order first) in u on [0, 1].
+
+    The pseudo-inverse of the B-spline design matrix gives the B-spline coefficients; each
+    B-spline basis function converted to pieces (``PPoly.from_spline``) gives their map to
+    the piece coefficients. Read-only: it is shared by every caller."""
+    u = np.linspace(0.0, 1.0, samples)
+    knots = _clamped_knots(0.0, 1.0, pieces)
+    design = BSpline.design_matrix(u, knots, _SPLINE_DEGREE).toarray()
+    basis = np.eye(design.shape[1])
+    to_pieces = np.column_stack(
+        [
+            _piecewise(PPoly.from_spline(BSpline(knots, b, _SPLINE_DEGREE))).coeffs.ravel()
+            for b in basis
+        ]
+    )
+    operator = to_pieces @ np.linalg.pinv(design)
+    operator.flags.writeable = False
+    return operator
