@@ -48,5 +48,5 @@ def test_uniform_fit_matches_the_general_fit_piece_by_piece():
 
 
 def test_uniform_fit_needs_enough_samples():
-    with pytest.raises(ValueError, match=r"needs n >= 51 samples"):
+    with pytest.raises(ValueError, match=r"with n >= 51 samples"):
         fit_spline_uniform(0.0, 10.0, np.zeros((40, 2)), 48)
