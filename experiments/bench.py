@@ -60,12 +60,17 @@ def bench_plant(
 
 
 # ---------------------------------------------------------------- planners
+BENCH_PLANNERS = ("nlp", "nlp-converged", "kinematic", "kinematic-converged", "scp")
 REFERENCE_OF = {"nlp": "nlp-converged", "kinematic": "kinematic-converged", "scp": "nlp-converged"}
+
+
+CLOSED_LOOP_SCENARIOS = ("paper-lap", "paper-obstacles", "random:3", "random-moving:5")
 
 
 @dataclass(frozen=True)
 class RecordedRequest:
-    """What rebuilds one planning request: scenario, time, double-integrator state, s hint."""
+    """What rebuilds one planning request: scenario (a built-in name, ``random:SEED`` or
+    ``random-moving:SEED``), time (s), double-integrator start state (6,) and the s hint (m)."""
 
     scenario: str
     time: float
@@ -73,47 +78,40 @@ class RecordedRequest:
     s_hint: float
 
 
+def bench_scenario(key: str):
+    """The scenario a recorded request names (built-in, or a random one by seed)."""
+    from experiments.random_scenario import random_scenario
+    from experiments.scenario import load_scenario, parse_scenario
+    from experiments.sweep_file import RANDOM_KINDS
+
+    kind, _, seed = key.partition(":")
+    if kind in RANDOM_KINDS:
+        return parse_scenario(random_scenario(int(seed), moving=RANDOM_KINDS[kind]), key, key)
+    return load_scenario(key)
+
+
 def record_requests(per_scenario: int = 120) -> list[RecordedRequest]:
     """Requests met along the paper's path (with and without obstacles) by the converged
     double-integrator planner when each plan is followed exactly for 0.1 s (plan stitching),
     so the set is fixed by the code and the shipped envelope."""
-    from experiments.scenario import load_scenario
     from nearlimit.envelope import identified_envelope
-    from nearlimit.horizon import prepare_request
-    from nearlimit.obstacles import place_obstacle
     from nearlimit.planning import DI
     from planner_nlp import NlpPlanner
 
     envelope = identified_envelope()
     recorded = []
     for name in ("paper-lap", "paper-obstacles"):
-        scenario = load_scenario(name)
-        placed = tuple(place_obstacle(o, scenario.path) for o in scenario.obstacles)
+        case = BenchCase.of(name)
+        scenario = case.scenario
         planner = NlpPlanner(mode="converged", gamma=envelope.gamma)
         start = scenario.path.position(0.0)
-        state = np.array(
-            [
-                start[0],
-                start[1],
-                float(scenario.path.heading_at(0.0)),
-                scenario.start_speed,
-                0.0,
-                0.0,
-            ]
-        )
+        heading = float(scenario.path.heading_at(0.0))
+        state = np.array([start[0], start[1], heading, scenario.start_speed, 0.0, 0.0])
         t, s_hint = 0.0, 0.0
         for _ in range(per_scenario):
-            recorded.append(RecordedRequest(name, t, tuple(float(v) for v in state), s_hint))
-            request = prepare_request(
-                state,
-                scenario.path,
-                envelope,
-                scenario.mu,
-                placed,
-                time=t,
-                s_hint=s_hint,
-                road_half_width=scenario.half_width,
-            )
+            row = RecordedRequest(name, t, tuple(float(v) for v in state), s_hint)
+            recorded.append(row)
+            request = prepare_recorded(row, case, envelope)
             plan = planner.plan(request)
             t, s_hint = t + 0.1, request.s0
             if plan.states.shape[1] == 7:
@@ -124,37 +122,92 @@ def record_requests(per_scenario: int = 120) -> list[RecordedRequest]:
     return recorded
 
 
-def rebuild_requests(recorded: list[RecordedRequest]):
-    """PlanRequests from recorded rows (scenarios loaded once)."""
-    from experiments.scenario import load_scenario
-    from nearlimit.envelope import identified_envelope
+def record_closed_loop_requests(
+    scenarios: tuple[str, ...] = CLOSED_LOOP_SCENARIOS,
+    per_scenario: int = 120,
+    time_limit: float | None = None,
+    observe_request=None,
+) -> list[RecordedRequest]:
+    """Requests met in closed loop on the plant: every replanning of the real-time nlp planner
+    as ``nearlimit run`` drives it (stall escape, safety guard, Stanley), ``per_scenario`` of
+    them spread evenly over each run (its start state after stitching, time and s hint).
+    ``time_limit``: simulated seconds per run (default the scenario's own);
+    ``observe_request(row, request)`` sees every row with the PlanRequest the run planned on."""
+    from experiments.comparison import run_planner
+
+    recorded = []
+    for key in scenarios:
+        rows = []
+
+        def observe(record, key=key, rows=rows):
+            if record.new_plan:
+                state = tuple(float(v) for v in record.request.state)
+                rows.append(RecordedRequest(key, record.time, state, record.s))
+                if observe_request is not None:
+                    observe_request(rows[-1], record.request)
+
+        run_planner(bench_scenario(key), "nlp", time_limit=time_limit, observers=(observe,))
+        keep = np.unique(np.linspace(0, len(rows) - 1, min(per_scenario, len(rows))).round())
+        recorded.extend(rows[int(i)] for i in keep)
+    return recorded
+
+
+@dataclass(frozen=True)
+class BenchCase:
+    """A recorded request's scenario as the closed loop holds it: its static obstacles
+    placed once (with the default car's parabola margins), the moving ones placed anew at
+    each replanning."""
+
+    scenario: object  # experiments.scenario.Scenario
+    static: tuple  # (PlacedObstacle, ...)
+    moving: tuple  # (CircleObstacle, ...)
+    margins: object  # nearlimit.obstacles.ParabolaMargins
+
+    @classmethod
+    def of(cls, key: str) -> BenchCase:
+        from closed_loop.car import parabola_margins
+        from nearlimit.obstacles import place_obstacle
+        from sim.vehicle import VehicleParams
+
+        scenario = bench_scenario(key)
+        margins = parabola_margins(VehicleParams())
+        static = tuple(
+            place_obstacle(o, scenario.path, margins) for o in scenario.obstacles if not o.moving
+        )
+        return cls(scenario, static, tuple(o for o in scenario.obstacles if o.moving), margins)
+
+
+def prepare_recorded(row: RecordedRequest, case: BenchCase, envelope):
+    """The request of a recorded row as the closed loop builds it at each replanning: the
+    moving obstacles placed where they stand at its time, then Algorithm 1 on its state."""
     from nearlimit.horizon import prepare_request
     from nearlimit.obstacles import place_obstacle
 
+    path = case.scenario.path
+    moving = tuple(place_obstacle(o, path, case.margins, time=row.time) for o in case.moving)
+    return prepare_request(
+        np.array(row.state),
+        path,
+        envelope,
+        case.scenario.mu,
+        case.static + moving,
+        time=row.time,
+        s_hint=row.s_hint,
+        road_half_width=case.scenario.half_width,
+    )
+
+
+def _cases(recorded: list[RecordedRequest]) -> dict[str, BenchCase]:
+    return {key: BenchCase.of(key) for key in dict.fromkeys(r.scenario for r in recorded)}
+
+
+def rebuild_requests(recorded: list[RecordedRequest]):
+    """PlanRequests from recorded rows (scenarios loaded once)."""
+    from nearlimit.envelope import identified_envelope
+
     envelope = identified_envelope()
-    cache = {}
-    requests = []
-    for row in recorded:
-        if row.scenario not in cache:
-            scenario = load_scenario(row.scenario)
-            cache[row.scenario] = (
-                scenario,
-                tuple(place_obstacle(o, scenario.path) for o in scenario.obstacles),
-            )
-        scenario, placed = cache[row.scenario]
-        requests.append(
-            prepare_request(
-                np.array(row.state),
-                scenario.path,
-                envelope,
-                scenario.mu,
-                placed,
-                time=row.time,
-                s_hint=row.s_hint,
-                road_half_width=scenario.half_width,
-            )
-        )
-    return requests
+    cases = _cases(recorded)
+    return [prepare_recorded(row, cases[row.scenario], envelope) for row in recorded]
 
 
 @dataclass(frozen=True)
@@ -163,49 +216,68 @@ class PlannerBench:
 
     median_ms: float  # wall time of plan(), median
     p95_ms: float
+    end_to_end_median_ms: float  # prepare_request (Algorithm 1) + plan(), median
+    end_to_end_p95_ms: float
     iterations_median: float
     failures: int
-    cost_gap_median: (
-        float  # (J - J_converged) / max(J_converged, 1), same request; NaN for a reference
-    )
+    cost_gap_median: float  # (J - J_converged) / max(J_converged, 1), same request; NaN for
+    # a reference
     solver_median_ms: float  # time inside the numerical solver (QPs or IPOPT)
     requests: int
 
 
+def _replan_all(planner, recorded: list[RecordedRequest], cases: dict, envelope):
+    """Each recorded row in order as the closed loop replans: Algorithm 1, then plan();
+    (plans, plan() wall times (n,) s, Algorithm 1 + plan() wall times (n,) s)."""
+    plans, plan_s, total_s, previous = [], [], [], None
+    for row in recorded:
+        if previous is not None and (
+            row.time <= previous.time or row.scenario != previous.scenario
+        ):
+            planner.reset()  # a new scenario starts
+        start = time.perf_counter()
+        request = prepare_recorded(row, cases[row.scenario], envelope)
+        prepared = time.perf_counter()
+        plans.append(planner.plan(request))
+        done = time.perf_counter()
+        plan_s.append(done - prepared)
+        total_s.append(done - start)
+        previous = row
+    return plans, np.array(plan_s), np.array(total_s)
+
+
 def bench_planners(
-    names=("nlp", "nlp-converged", "kinematic", "kinematic-converged", "scp"), recorded=None
+    names: tuple[str, ...] | list[str] | None = None,
+    recorded: list[RecordedRequest] | None = None,
 ) -> dict[str, PlannerBench]:
-    """Solve the recorded requests in order with each planner (warm starts as in a closed loop).
-    The planners are measured bare, without the stall escape (whose extra solves the closed
-    loop's solve-time statistics include)."""
+    """Replan the recorded requests in order with each planner (warm starts as in a closed
+    loop), timing Algorithm 1 and plan() (the whole replanning step) and plan() alone. The
+    planners are measured bare, without the stall escape and the safety guard (whose extra
+    solves and plan check the closed loop's solve-time statistics include)."""
     from experiments.planners import make_planner
     from nearlimit.envelope import identified_envelope
 
+    names = tuple(names or BENCH_PLANNERS)
     recorded = recorded or record_requests()
-    requests = rebuild_requests(recorded)
     envelope = identified_envelope()
-    plans = {}
+    cases = _cases(recorded)
+    runs = {}
     for name in dict.fromkeys([*names, *(REFERENCE_OF[n] for n in names if n in REFERENCE_OF)]):
         planner = make_planner(name, envelope, stall_escape=False, safety_guard=False)
-        out, previous = [], None
-        for request in requests:
-            if previous is not None and (request.time <= previous.time):
-                planner.reset()  # a new scenario starts
-            out.append(planner.plan(request))
-            previous = request
-        plans[name] = out
+        runs[name] = _replan_all(planner, recorded, cases, envelope)
     report = {}
     for name in names:
-        out = plans[name]
-        times = np.array([p.solve_time_s for p in out]) * 1e3
+        out, plan_s, total_s = runs[name]
         gaps = []
         if name in REFERENCE_OF:
-            for p, ref in zip(out, plans[REFERENCE_OF[name]], strict=True):
+            for p, ref in zip(out, runs[REFERENCE_OF[name]][0], strict=True):
                 if p.success and ref.success:
                     gaps.append((p.cost - ref.cost) / max(ref.cost, 1.0))
         report[name] = PlannerBench(
-            median_ms=float(np.median(times)),
-            p95_ms=float(np.percentile(times, 95)),
+            median_ms=float(np.median(plan_s) * 1e3),
+            p95_ms=float(np.percentile(plan_s, 95) * 1e3),
+            end_to_end_median_ms=float(np.median(total_s) * 1e3),
+            end_to_end_p95_ms=float(np.percentile(total_s, 95) * 1e3),
             iterations_median=float(np.median([p.iterations for p in out])),
             failures=int(sum(not p.success for p in out)),
             cost_gap_median=float(np.median(gaps)) if gaps else float("nan"),

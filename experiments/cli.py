@@ -26,6 +26,23 @@ def _strict_json(value):
     return value
 
 
+def _print_planner_bench(planners: dict, title: str) -> None:
+    """One table of :func:`experiments.bench.bench_planners`: plan() alone and the whole
+    replanning step (Algorithm 1 + plan())."""
+    print(f"\nplanners, {title}")
+    print(
+        f"{'planner':<22}{'median ms':>10}{'p95 ms':>9}{'e2e med':>9}{'e2e p95':>9}"
+        f"{'solver ms':>10}{'iters':>7}{'failures':>9}{'cost gap':>10}"
+    )
+    for name, row in planners.items():
+        gap = "" if row.cost_gap_median != row.cost_gap_median else f"{row.cost_gap_median:10.2%}"
+        print(
+            f"{name:<22}{row.median_ms:10.2f}{row.p95_ms:9.2f}{row.end_to_end_median_ms:9.2f}"
+            f"{row.end_to_end_p95_ms:9.2f}{row.solver_median_ms:10.2f}{row.iterations_median:7.0f}"
+            f"{row.failures:9d}{gap:>10}"
+        )
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     if args.fits:
         from experiments.reference_fits import fit_table
@@ -40,28 +57,26 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     print(f"  real-time factor   {plant.real_time_factor:8.1f} x   (compiled)")
     print(f"  real-time factor   {plant.real_time_factor_vm:8.1f} x   (CasADi VM, same run)")
     print(f"  per 1 ms step      {plant.step_us:8.2f} us")
-    planners = {}
-    if not args.plant_only:
-        from experiments.bench import bench_planners
+    from experiments.bench import bench_planners
 
-        planners = bench_planners()
-        print(
-            f"\nplanners ({next(iter(planners.values())).requests} recorded requests from paper-lap and paper-obstacles)"
-        )
-        print(
-            f"{'planner':<22}{'median ms':>10}{'p95 ms':>9}{'solver ms':>10}{'iters':>7}{'failures':>9}{'cost gap':>10}"
-        )
-        for name, row in planners.items():
-            gap = (
-                "" if row.cost_gap_median != row.cost_gap_median else f"{row.cost_gap_median:10.2%}"
-            )
-            print(
-                f"{name:<22}{row.median_ms:10.2f}{row.p95_ms:9.2f}{row.solver_median_ms:10.2f}{row.iterations_median:7.0f}{row.failures:9d}{gap:>10}"
-            )
-    report = {
-        "plant": asdict(plant),
-        "planners": {name: asdict(row) for name, row in planners.items()},
-    }
+    request_sets = {}
+    if not args.plant_only:
+        from experiments.bench import record_closed_loop_requests, record_requests
+
+        request_sets = {
+            "planners": ("followed by the converged planner", record_requests()),
+            "planners_closed_loop": (
+                "met in closed loop by nlp",
+                record_closed_loop_requests() if not args.no_closed_loop else [],
+            ),
+        }
+    report = {"plant": asdict(plant)}
+    for key, (how, recorded) in request_sets.items():
+        planners = bench_planners(args.planners, recorded) if recorded else {}
+        report[key] = {name: asdict(row) for name, row in planners.items()}
+        if planners:
+            scenarios = ", ".join(dict.fromkeys(r.scenario for r in recorded))
+            _print_planner_bench(planners, f"{len(recorded)} requests {how} ({scenarios})")
     if args.scp_sweep:
         from experiments.bench import sweep_scp
 
@@ -477,6 +492,19 @@ def _cmd_scenario_random(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_scenario_export(args: argparse.Namespace) -> int:
+    from experiments.scenario import commonroad_support, load_scenario
+
+    scenario = load_scenario(args.scenario)
+    commonroad_support(args.commonroad).export_commonroad(scenario, args.commonroad)
+    moving = sum(o.moving for o in scenario.obstacles)
+    print(
+        f"wrote {args.commonroad}: {scenario.name} as CommonRoad, path {scenario.path.length:.1f} m, "
+        f"half width {scenario.half_width} m, {len(scenario.obstacles)} obstacles ({moving} moving)"
+    )
+    return 0
+
+
 def _seeds(text: str) -> list[int]:
     """Seeds as "1-50", "3" or "1,4,9"."""
     from experiments.sweep_file import parse_seeds
@@ -610,7 +638,9 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     from nearlimit.envelope import ENVELOPE_PRESETS
 
     parser.add_argument(
-        "scenario", help=f"built-in scenario ({', '.join(BUILTIN)}) or a scenario TOML file"
+        "scenario",
+        help=f"built-in scenario ({', '.join(BUILTIN)}), a scenario TOML file or a CommonRoad "
+        "XML file (.xml, the commonroad extra; its friction is --mu, default 1)",
     )
     parser.add_argument(
         "--envelope",
@@ -752,6 +782,18 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=int, default=5, help="repeats (the median is reported)")
     bench.add_argument("--plant-only", action="store_true", help="skip the planner benchmarks")
     bench.add_argument(
+        "--planners",
+        nargs="+",
+        metavar="NAME",
+        help="the planners to measure (default: nlp, nlp-converged, kinematic, "
+        "kinematic-converged, scp; the converged references are solved too)",
+    )
+    bench.add_argument(
+        "--no-closed-loop",
+        action="store_true",
+        help="skip the requests recorded in closed loop (the plan-following ones only)",
+    )
+    bench.add_argument(
         "--fits",
         action="store_true",
         help="only the reference-fit table: the paper's quintic against our spline (README)",
@@ -866,6 +908,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", metavar="FILE", help="TOML file to write (default out/scenarios/NAME.toml)"
     )
     random.set_defaults(func=_cmd_scenario_random)
+    export = scenario_sub.add_parser(
+        "export", help="write a scenario as a CommonRoad XML file (the commonroad extra)"
+    )
+    export.add_argument("scenario", help="built-in scenario or scenario TOML file")
+    export.add_argument(
+        "--commonroad", metavar="FILE.xml", required=True, help="the CommonRoad file to write"
+    )
+    export.set_defaults(func=_cmd_scenario_export)
     return parser
 
 
