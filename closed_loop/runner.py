@@ -58,6 +58,19 @@ class RunConfig:
     end_margin: float = 1.0  # m before the path's end that counts as finished
     horizon: HorizonConfig = field(default_factory=HorizonConfig)
 
+    def __post_init__(self):
+        if not (self.control_period > 0 and self.replan_period > 0):
+            raise ValueError(
+                f"control and replanning periods must be > 0 s, got {self.control_period} and "
+                f"{self.replan_period}"
+            )
+        steps = self.replan_period / self.control_period
+        if abs(steps - round(steps)) > 1e-9:
+            raise ValueError(
+                f"the replanning period {self.replan_period} s must be a whole number of "
+                f"controller periods ({self.control_period} s)"
+            )
+
 
 @dataclass(frozen=True)
 class StepRecord:

@@ -173,6 +173,7 @@ def _setup(args: argparse.Namespace):
         horizon=HorizonConfig(
             road_bounds=not args.no_road_bounds, swerve_parabolas=not args.no_swerve_parabolas
         ),
+        replan_period=args.replan_period,
     )
 
 
@@ -611,6 +612,21 @@ def _friction(text: str) -> float:
     return value
 
 
+def _replan_period(text: str) -> float:
+    """A replanning period in s, as the closed loop accepts it (a positive whole number of
+    controller periods)."""
+    from closed_loop.runner import RunConfig
+
+    try:
+        value = float(text)
+        RunConfig(replan_period=value)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(
+            str(err) if "period" in str(err) else f"must be a number, got {text!r}"
+        ) from None
+    return value
+
+
 def _whole_number(text: str, minimum: int) -> int:
     """``text`` as a whole number >= ``minimum``, else argparse's error naming the value."""
     try:
@@ -656,6 +672,13 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--time-limit", type=float, default=None, help="s (default: the scenario's, else 120)"
+    )
+    parser.add_argument(
+        "--replan-period",
+        type=_replan_period,
+        default=0.1,
+        help="s between replannings (default 0.1, the paper's; a multiple of the 10 ms "
+        "controller period)",
     )
     parser.add_argument(
         "--rerun",

@@ -61,6 +61,7 @@ def run_planner(
     env = resolve_envelope(envelope)
     config = RunConfig(
         time_limit=time_limit or scenario.duration or 120.0,
+        replan_period=setup.replan_period,
         stitching=setup.stitching,
         horizon=setup.horizon,
     )

@@ -20,6 +20,7 @@ class Setup:
     safety_guard: bool = True  # nearlimit.guard: every plan checked before it is driven
     stall_escape: bool = True  # nearlimit.escape: a second guess when a plan stops for an obstacle
     horizon: HorizonConfig = field(default_factory=HorizonConfig)  # pitfalls 3 and 5
+    replan_period: float = 0.1  # s, the paper's; a multiple of the 10 ms controller period
 
 
 def paper_setup() -> Setup:

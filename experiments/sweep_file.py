@@ -25,6 +25,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from closed_loop.runner import RunConfig
 from controllers.by_name import CONTROLLERS
 from experiments.planners import AVAILABLE
 from experiments.setup import Setup
@@ -42,7 +43,15 @@ HORIZON_FLAGS = {  # sweep-file key -> HorizonConfig field the flag turns off
     "no-road-bounds": "road_bounds",
     "no-swerve-parabolas": "swerve_parabolas",
 }
-SETUP_KEYS = {"name", "envelope", "time-limit", "controller", *SETUP_FLAGS, *HORIZON_FLAGS}
+SETUP_KEYS = {
+    "name",
+    "envelope",
+    "time-limit",
+    "replan-period",
+    "controller",
+    *SETUP_FLAGS,
+    *HORIZON_FLAGS,
+}
 RANDOM_KINDS = {"random": False, "random-moving": True}  # prefix -> moving obstacles
 DEFAULT_SETUP = "default"  # the setup name of a sweep without [setup]
 DEFAULT_TIMEOUT = 900.0  # s, wall time of one cell (a random scenario takes 5-30 s)
@@ -188,8 +197,24 @@ def _setup(table, where: str, default_name: str | None) -> SetupSpec:
         )
     switches = {field: not table.get(flag, False) for flag, field in SETUP_FLAGS.items()}
     horizon = {field: not table.get(flag, False) for flag, field in HORIZON_FLAGS.items()}
-    setup = Setup(controller=controller, horizon=HorizonConfig(**horizon), **switches)
+    setup = Setup(
+        controller=controller,
+        horizon=HorizonConfig(**horizon),
+        replan_period=_replan_period(table.get("replan-period", Setup().replan_period), where),
+        **switches,
+    )
     return SetupSpec(name, setup, envelope, None if time_limit is None else float(time_limit))
+
+
+def _replan_period(value, where: str) -> float:
+    """The setup's replanning period, s, as the closed loop accepts it."""
+    if not _is_number(value):
+        raise SweepError(f"{where}: replan-period must be a number of seconds, got {value!r}")
+    try:
+        RunConfig(replan_period=float(value))
+    except ValueError as err:
+        raise SweepError(f"{where}: replan-period: {err}") from None
+    return float(value)
 
 
 def _setups(data: dict, where: str) -> tuple[SetupSpec, ...]:

@@ -129,3 +129,25 @@ def test_a_guarded_planner_needs_its_scenario_and_a_bare_one_does_not():
         make_planner("scp", envelope)
     bare = make_planner("scp", envelope, stall_escape=False, safety_guard=False)
     assert bare.name == "scp" and not hasattr(bare, "planner")
+
+
+@pytest.mark.parametrize("period", ["0", "-0.1", "0.015", "fast"])
+def test_a_bad_replanning_period_is_refused_naming_it(period, capsys, tmp_path):
+    with pytest.raises(SystemExit) as stop:
+        main(["run", "paper-lap", "--replan-period", period, "--out", str(tmp_path)])
+    assert stop.value.code == 2
+    assert "argument --replan-period:" in capsys.readouterr().err
+
+
+def test_the_replanning_period_sets_how_often_the_loop_replans():
+    """1 s of driving replans 10 times at the paper's 0.1 s, 20 at 0.05 s, 50 at 0.02 s."""
+    from experiments.comparison import run_planner
+    from experiments.scenario import load_scenario
+    from experiments.setup import Setup
+
+    scenario = load_scenario("paper-lap")
+    for period, plans in ((0.1, 10), (0.05, 20), (0.02, 50)):
+        result, _ = run_planner(
+            scenario, "qss-tracker", time_limit=1.0, setup=Setup(replan_period=period)
+        )
+        assert result.plans == plans and len(result.solve_times) == plans

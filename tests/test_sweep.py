@@ -182,6 +182,8 @@ def test_a_reused_planner_plans_as_a_new_one(planner, tmp_path):
         (SWEEP + "[setup]\nno-stiching = true\n", "[setup]: unknown field(s) ['no-stiching']"),
         (SWEEP + '[setup]\ncontroller = "pid"\n', "controller: unknown controller 'pid'"),
         (SWEEP + "timeout = -1\n", "timeout must be a wall time in s > 0, got -1"),
+        (SWEEP + "[setup]\nreplan-period = 0.015\n", "replan-period: the replanning period"),
+        (SWEEP + '[setup]\nreplan-period = "fast"\n', "replan-period must be a number"),
     ],
 )
 def test_a_malformed_sweep_file_gets_one_clear_error(text, message, tmp_path):
@@ -231,6 +233,7 @@ def test_setup_tables_are_the_flags_of_nearlimit_run(tmp_path):
         '[[setup]]\nname = "ours"\n'
         '[[setup]]\nname = "bare"\ncontroller = "paper"\nno-stitching = true\n'
         "no-safety-guard = true\nno-road-bounds = true\ntime-limit = 30\n"
+        "replan-period = 0.05\n"
     )
     ours, bare = cell_tasks(load_sweep(_write(tmp_path, "sweep.toml", text)))
     assert (ours.key.setup, bare.key.setup) == ("ours", "bare")
@@ -240,6 +243,7 @@ def test_setup_tables_are_the_flags_of_nearlimit_run(tmp_path):
         stitching=False,
         safety_guard=False,
         horizon=HorizonConfig(road_bounds=False),
+        replan_period=0.05,
     )
     assert bare.setup == expected and bare.time_limit == 30.0
     twice = text.replace('"bare"', '"ours"')
