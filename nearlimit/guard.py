@@ -39,7 +39,7 @@ from nearlimit.escape import without_obstacles
 from nearlimit.fallback import grip_braking_plan
 from nearlimit.obstacles import moved
 from nearlimit.path import ReferencePath
-from nearlimit.plan_check import PlanCheck, check_plan
+from nearlimit.plan_check import PlanCheck, check_plan, stage_courses
 from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
 
 logger = logging.getLogger(__name__)
@@ -66,11 +66,10 @@ def braking_targets(request: PlanRequest) -> PlanRequest:
 
 def along(plan: Plan, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Positions (n, 2) and course angles (n,) at ``distance`` (n,) m along ``plan``'s
-    positions from its first, continued straight past its end."""
-    step = np.diff(plan.xy, axis=0)
+    positions from its first, continued straight past its end (the course of each stage as
+    the plan check takes it, :func:`~nearlimit.plan_check.stage_courses`)."""
     cumulative = _travelled(plan)
-    length = np.diff(cumulative)
-    heading = np.where(length > 1e-6, np.arctan2(step[:, 1], step[:, 0]), plan.heading[:-1])
+    heading = stage_courses(plan.xy, plan.heading)
     inside = np.minimum(distance, cumulative[-1])
     xy = np.column_stack(
         [np.interp(inside, cumulative, plan.xy[:, 0]), np.interp(inside, cumulative, plan.xy[:, 1])]
