@@ -1,4 +1,5 @@
-"""Scenario files (TOML, docs/design.md "Scenario file") and the built-in scenarios.
+"""Scenario files (TOML, docs/design.md "Scenario file") and the built-in scenarios; a
+CommonRoad XML file goes to :mod:`experiments.commonroad_scenario` (the ``commonroad`` extra).
 
 A scenario is a reference path (segments or points), road friction, the start speed, an
 optional duration limit, the road's half-width and circular obstacles. Every error names the
@@ -232,22 +233,32 @@ def parse_scenario(
     duration = _number(data, "duration", source, positive=True, required=False)
     half_width = _number(data, "half_width", source, required=False)
     half_width = DEFAULT_HALF_WIDTH if half_width is None else half_width
-    if half_width < _CAR.half_width:
-        raise ScenarioError(
-            f"{source}: half_width = {half_width} m is smaller than the car's half width ({_CAR.half_width} m)"
-        )
     path = _path(data, source)
-    needed = max(MIN_PATH_LENGTH, start_speed * PLANNING_HORIZON)
-    if path.length < needed:
-        raise ScenarioError(
-            f"{source}: the path is {path.length:.1f} m long, shorter than one planning horizon ({needed:.1f} m at {start_speed} m/s)"
-        )
     raw = data.get("obstacle", [])
     if not isinstance(raw, list):
         raise ScenarioError(f"{source}: [[obstacle]] must be an array of tables")
     obstacles = tuple(_obstacle(t, i, source, path) for i, t in enumerate(raw, start=1))
+    return validated_scenario(
+        Scenario(name, mu, start_speed, path, obstacles, duration, source, half_width)
+    )
+
+
+def validated_scenario(scenario: Scenario) -> Scenario:
+    """``scenario`` itself once the checks every scenario file gets have passed (the road at
+    least as wide as the car, a path at least one planning horizon long, no obstacle on the
+    car at the start), else ScenarioError naming its source."""
+    source, half_width, path = scenario.source, scenario.half_width, scenario.path
+    if half_width < _CAR.half_width:
+        raise ScenarioError(
+            f"{source}: half_width = {half_width} m is smaller than the car's half width ({_CAR.half_width} m)"
+        )
+    needed = max(MIN_PATH_LENGTH, scenario.start_speed * PLANNING_HORIZON)
+    if path.length < needed:
+        raise ScenarioError(
+            f"{source}: the path is {path.length:.1f} m long, shorter than one planning horizon ({needed:.1f} m at {scenario.start_speed} m/s)"
+        )
     start_xy, start_heading = path.position(0.0), float(path.heading_at(0.0))
-    for i, o in enumerate(obstacles, start=1):
+    for i, o in enumerate(scenario.obstacles, start=1):
         gap = footprint_clearance(
             start_xy, start_heading, _CAR.half_length, _CAR.half_width, (o.x, o.y), o.radius
         )
@@ -255,11 +266,28 @@ def parse_scenario(
             raise ScenarioError(
                 f"{source}: obstacle {i} at ({o.x:.1f}, {o.y:.1f}) covers the start point (overlaps the car by {-gap:.2f} m)"
             )
-    return Scenario(name, mu, start_speed, path, obstacles, duration, source, half_width)
+    return scenario
+
+
+def commonroad_support(source: str):
+    """The module :mod:`experiments.commonroad_scenario`, or ScenarioError naming what to
+    install when the ``commonroad`` extra is not there."""
+    try:
+        from experiments import commonroad_scenario
+    except ModuleNotFoundError as err:
+        if not (err.name or "").startswith("commonroad"):
+            raise
+        raise ScenarioError(
+            f"{source}: CommonRoad files need the commonroad extra: pip install -e '.[commonroad]' "
+            f"(missing module {err.name!r})"
+        ) from None
+    return commonroad_scenario
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name (``paper-lap``, ``paper-obstacles``, ``esses``) or a TOML file."""
+    """A built-in scenario by name (``paper-lap``, ``paper-obstacles``, ``esses``), a TOML
+    file, or a CommonRoad XML file (``.xml``: :func:`experiments.commonroad_scenario.load_commonroad`,
+    with its default friction; the command line's ``--mu`` replaces it)."""
     if str(name_or_path) in BUILTIN:
         resource = resources.files("experiments") / "scenarios" / f"{name_or_path}.toml"
         text, source = resource.read_text(encoding="utf-8"), f"built-in scenario {name_or_path}"
@@ -270,6 +298,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             raise ScenarioError(
                 f"{path}: no such scenario file (built-in scenarios: {', '.join(BUILTIN)})"
             )
+        if path.suffix.lower() == ".xml":
+            return commonroad_support(str(path)).load_commonroad(path)
         try:
             text = path.read_text(encoding="utf-8")
         except OSError as err:

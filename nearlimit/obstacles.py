@@ -42,10 +42,44 @@ class PathMotion:
         return self.path.extended_offset_point(s, self.offset)
 
 
+@dataclass(frozen=True, eq=False)
+class SampledMotion:
+    """A trajectory sampled in time (a CommonRoad dynamic obstacle's predicted trajectory):
+    the centre linear in time between samples, held at the first sample before it and at the
+    last one after it. Compared by identity (it holds arrays)."""
+
+    times: np.ndarray  # (n,) s, absolute, strictly increasing, n >= 2
+    centres: np.ndarray  # (n, 2) m, ground frame
+
+    def __post_init__(self) -> None:
+        times = np.array(self.times, dtype=float)
+        centres = np.array(self.centres, dtype=float)
+        if times.ndim != 1 or len(times) < 2 or centres.shape != (len(times), 2):
+            raise ValueError(
+                f"a sampled motion needs n >= 2 times (n,) and centres (n, 2), got {times.shape} and {centres.shape}"
+            )
+        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(centres))):
+            raise ValueError("a sampled motion's times and centres must be finite")
+        if np.any(np.diff(times) <= 0):
+            raise ValueError("a sampled motion's times must increase strictly")
+        times.setflags(write=False)
+        centres.setflags(write=False)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "centres", centres)
+
+    def centre_at(self, t) -> np.ndarray:
+        """Centres at times t (s), shape t.shape + (2,), m."""
+        t = np.asarray(t, dtype=float)
+        x = np.interp(t, self.times, self.centres[:, 0])
+        y = np.interp(t, self.times, self.centres[:, 1])
+        return np.stack([x, y], axis=-1)
+
+
 @dataclass(frozen=True)
 class CircleObstacle:
-    """A circular obstacle: static, moving at a constant ground-frame velocity (vx, vy), or
-    moving along a path (``along``, which then gives the centre at every time)."""
+    """A circular obstacle: static, moving at a constant ground-frame velocity (vx, vy),
+    moving along a path (``along``) or along a sampled trajectory (``trajectory``); the
+    last two then give the centre at every time. At most one kind of motion."""
 
     x: float  # m, centre at t = 0, ground frame
     y: float  # m
@@ -53,15 +87,31 @@ class CircleObstacle:
     vx: float = 0.0  # m/s, ground-frame velocity
     vy: float = 0.0  # m/s
     along: PathMotion | None = None  # motion along a path (x, y are its centre at t = 0)
+    trajectory: SampledMotion | None = None  # a sampled trajectory (x, y: its centre at t = 0)
+
+    def __post_init__(self) -> None:
+        kinds = (self.vx != 0.0 or self.vy != 0.0, self.along is not None)
+        if sum(kinds) + (self.trajectory is not None) > 1:
+            raise ValueError(
+                "an obstacle moves one way: a velocity (vx, vy), along a path or along a "
+                "sampled trajectory, not several"
+            )
 
     @property
     def moving(self) -> bool:
-        return self.along is not None or self.vx != 0.0 or self.vy != 0.0
+        return (
+            self.along is not None
+            or self.trajectory is not None
+            or self.vx != 0.0
+            or self.vy != 0.0
+        )
 
     def centre_at(self, t) -> np.ndarray:
         """Centres at times t (s, a float or an array), shape t.shape + (2,), m."""
         if self.along is not None:
             return self.along.centre_at(t)
+        if self.trajectory is not None:
+            return self.trajectory.centre_at(t)
         t = np.asarray(t, dtype=float)
         return np.stack([self.x + self.vx * t, self.y + self.vy * t], axis=-1)
 

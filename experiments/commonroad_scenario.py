@@ -1,0 +1,458 @@
+"""CommonRoad scenarios (XML, format 2020a) in and out: docs/design.md "CommonRoad scenarios".
+
+:func:`export_commonroad` writes a :class:`~experiments.scenario.Scenario` as a CommonRoad
+file: a chain of lanelets along the reference path with the road's half width as their
+bounds, static obstacles as circles, moving ones as dynamic obstacles with their predicted
+trajectories, and one planning problem (the start state; the goal at the path's end).
+
+:func:`load_commonroad` reads one back, or any CommonRoad file with one planning problem: the
+reference is the centre line of the route the CommonRoad route planner finds (trimmed to
+run from the start state to the goal), the half width the smallest distance from that centre
+line to either bound, and every obstacle the circle that covers its shape. Needs the
+``commonroad`` extra; :func:`experiments.scenario.commonroad_support` imports this module
+and names the extra when it is missing.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import shapely
+from commonroad.common.file_reader import CommonRoadFileReader
+from commonroad.common.file_writer import CommonRoadFileWriter, OverwriteExistingFile
+from commonroad.common.util import Interval
+from commonroad.geometry.shape import Circle, Rectangle, Shape
+from commonroad.planning.goal import GoalRegion
+from commonroad.planning.planning_problem import PlanningProblem, PlanningProblemSet
+from commonroad.prediction.prediction import TrajectoryPrediction
+from commonroad.scenario.lanelet import Lanelet, LaneletNetwork, LaneletType
+from commonroad.scenario.obstacle import DynamicObstacle, ObstacleType, StaticObstacle
+from commonroad.scenario.scenario import Location, ScenarioID
+from commonroad.scenario.scenario import Scenario as CommonRoadScenario
+from commonroad.scenario.state import CustomState, ExtendedPMState, InitialState
+from commonroad.scenario.trajectory import Trajectory
+from commonroad_route_planner.route_planner import RoutePlanner
+from shapely.ops import substring
+
+from closed_loop.runner import RunConfig
+from experiments.scenario import (
+    PLANNING_HORIZON,
+    Scenario,
+    ScenarioError,
+    validated_scenario,
+)
+from nearlimit.obstacles import CircleObstacle, SampledMotion
+from nearlimit.path import PathError, ReferencePath
+
+logger = logging.getLogger(__name__)
+
+_RUN = RunConfig()
+TIME_STEP = _RUN.replan_period  # s, the exported scenario's dt: the closed loop's replanning period
+VERTEX_SPACING = 0.25  # m, at most, between the exported lanelets' vertices
+LANELET_LENGTH = 50.0  # m, at most, of each exported lanelet
+DECIMALS = 6  # decimal places of every number in the exported XML (1 micrometre)
+DEFAULT_MU = 1.0  # road friction of an imported scenario (CommonRoad has none): --mu replaces it
+POINT_SPACING = 5.0  # m: an imported centre line gets points on its chords longer than this
+START_OFFSET_LIMIT = 0.5  # m, the imported start position at most this far from the centre line
+START_HEADING_LIMIT = 0.1  # rad, the imported start orientation at most this far from it
+
+
+def export_commonroad(scenario: Scenario, path: str | Path) -> None:
+    """Write ``scenario`` to ``path`` as a CommonRoad XML file (format 2020a).
+
+    Lanelets: the reference path cut into equal pieces of at most ``LANELET_LENGTH`` m, each
+    a lanelet whose centre vertices (at most ``VERTEX_SPACING`` m apart) lie on the path and
+    whose left and right bounds are the path offset by ``half_width``; each is its
+    neighbour's predecessor or successor. Obstacles: a static circle is a StaticObstacle with
+    a Circle shape; a moving one a DynamicObstacle with a Circle shape and its predicted
+    trajectory (position, orientation and speed of the centre every ``TIME_STEP`` s) over the
+    run's time limit plus one planning horizon. The planning problem: the start state (the
+    path's start, heading along it, the start speed) and a goal rectangle over the road's
+    width and the last ``end_margin`` m of the path either side of its end, reachable until
+    the time limit (the scenario's duration, else the closed loop's default).
+    """
+    time_limit = scenario.duration or _RUN.time_limit
+    steps = math.ceil(round((time_limit + PLANNING_HORIZON) / TIME_STEP, 9))
+    cr = CommonRoadScenario(
+        dt=TIME_STEP,
+        scenario_id=ScenarioID(country_id="ZAM", map_name=_map_name(scenario.name)),
+        author="nearlimit",
+        affiliation="",
+        source=f"nearlimit scenario export {scenario.name} ({scenario.source})",
+        tags=set(),
+    )
+    network = LaneletNetwork()
+    for lanelet in _lanelets(scenario.path, scenario.half_width):
+        network.add_lanelet(lanelet)
+    cr.replace_lanelet_network(network)
+    times = np.arange(steps + 1) * TIME_STEP
+    for obstacle in scenario.obstacles:
+        cr.add_objects(_exported_obstacle(obstacle, cr.generate_object_id(), times))
+    problem = _planning_problem(scenario, cr.generate_object_id(), round(time_limit / TIME_STEP))
+    writer = CommonRoadFileWriter(
+        cr,
+        PlanningProblemSet([problem]),
+        author="nearlimit",
+        affiliation="",
+        source=cr.source,
+        tags=set(),
+        location=Location(),
+        decimal_precision=DECIMALS,
+    )
+    # Written beside the target and moved over it: the writer prints when it replaces a file.
+    path = Path(path)
+    partial = path.with_name(f".{path.name}.partial")
+    partial.unlink(missing_ok=True)
+    writer.write_to_file(str(partial), OverwriteExistingFile.ALWAYS, check_validity=True)
+    partial.replace(path)
+
+
+def _map_name(name: str) -> str:
+    """A CommonRoad map name (letters and digits only) from a scenario's name."""
+    words = "".join(c if c.isalnum() else " " for c in name).split()
+    return "".join(w[:1].upper() + w[1:] for w in words) or "Nearlimit"
+
+
+def _wrapped(angle) -> np.ndarray:
+    """Angles in [-pi, pi), rad."""
+    return (np.asarray(angle, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _lanelets(path: ReferencePath, half_width: float) -> list[Lanelet]:
+    pieces = math.ceil(path.length / LANELET_LENGTH)
+    ends = np.linspace(0.0, path.length, pieces + 1)
+    lanelets = []
+    for i in range(pieces):
+        vertices = math.ceil((ends[i + 1] - ends[i]) / VERTEX_SPACING) + 1
+        s = np.linspace(ends[i], ends[i + 1], vertices)
+        lanelet_id = i + 1
+        lanelets.append(
+            Lanelet(
+                left_vertices=path.offset_point(s, np.full_like(s, half_width)),
+                center_vertices=path.position(s),
+                right_vertices=path.offset_point(s, np.full_like(s, -half_width)),
+                lanelet_id=lanelet_id,
+                predecessor=[lanelet_id - 1] if i > 0 else [],
+                successor=[lanelet_id + 1] if i < pieces - 1 else [],
+                lanelet_type={LaneletType.UNKNOWN},
+            )
+        )
+    return lanelets
+
+
+def _exported_obstacle(obstacle: CircleObstacle, obstacle_id: int, times: np.ndarray):
+    shape = Circle(obstacle.radius)
+    if not obstacle.moving:
+        state = InitialState(
+            position=np.array([obstacle.x, obstacle.y]),
+            orientation=0.0,
+            velocity=0.0,
+            acceleration=0.0,
+            yaw_rate=0.0,
+            slip_angle=0.0,
+            time_step=0,
+        )
+        return StaticObstacle(obstacle_id, ObstacleType.UNKNOWN, shape, state)
+    centres = obstacle.centre_at(times)
+    velocity = np.gradient(centres, times, axis=0)
+    speed = np.hypot(velocity[:, 0], velocity[:, 1])
+    heading = _wrapped(np.arctan2(velocity[:, 1], velocity[:, 0]))
+    initial = InitialState(
+        position=centres[0],
+        orientation=float(heading[0]),
+        velocity=float(speed[0]),
+        acceleration=0.0,
+        yaw_rate=0.0,
+        slip_angle=0.0,
+        time_step=0,
+    )
+    states = [
+        ExtendedPMState(
+            time_step=k,
+            position=centres[k],
+            orientation=float(heading[k]),
+            velocity=float(speed[k]),
+        )
+        for k in range(1, len(times))
+    ]
+    prediction = TrajectoryPrediction(Trajectory(1, states), shape)
+    return DynamicObstacle(obstacle_id, ObstacleType.UNKNOWN, shape, initial, prediction)
+
+
+def _planning_problem(scenario: Scenario, problem_id: int, goal_step: int) -> PlanningProblem:
+    path = scenario.path
+    start = InitialState(
+        position=path.position(0.0),
+        orientation=float(_wrapped(path.heading_at(0.0))),
+        velocity=scenario.start_speed,
+        acceleration=0.0,
+        yaw_rate=0.0,
+        slip_angle=0.0,
+        time_step=0,
+    )
+    area = Rectangle(
+        length=2 * _RUN.end_margin,
+        width=2 * scenario.half_width,
+        center=path.position(path.length),
+        orientation=float(_wrapped(path.heading_at(path.length))),
+    )
+    goal = GoalRegion([CustomState(position=area, time_step=Interval(0, goal_step))])
+    return PlanningProblem(problem_id, start, goal)
+
+
+def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
+    """The scenario of a CommonRoad file (XML), with road friction ``mu`` (CommonRoad has none).
+
+    The file must hold exactly one planning problem. Its route is the CommonRoad route
+    planner's shortest one that needs no lane change, from the lanelet of the initial
+    position to a goal lanelet (or, without a goal position, the lanes that follow); the
+    reference path is that route's centre line from the initial position's closest point to
+    the goal position's (the route's end without one), smoothed as a scenario file's
+    ``points``. The initial state must lie within ``START_OFFSET_LIMIT`` m of the centre
+    line and ``START_HEADING_LIMIT`` rad of its direction (the run starts on the reference);
+    its velocity is the start speed. ``half_width`` is the smallest distance from the
+    trimmed centre line to either bound of the route's lanelets. ``duration`` is the latest
+    time a goal state allows. Obstacles are circles that cover their shapes
+    (:func:`covering_circle`); a dynamic obstacle's trajectory becomes a
+    :class:`~nearlimit.obstacles.SampledMotion`. Every problem is a ScenarioError naming
+    the file and what is missing.
+    """
+    path = Path(path)
+    source = str(path)
+    cr, problems = _read(path)
+    listed = list(problems.planning_problem_dict.values())
+    if len(listed) != 1:
+        ids = "".join(
+            f" ({', '.join(str(p.planning_problem_id) for p in listed)})" if listed else ""
+        )
+        raise ScenarioError(
+            f"{source}: needs exactly one planning problem (nearlimit drives one car), found {len(listed)}{ids}"
+        )
+    problem = listed[0]
+    start = problem.initial_state
+    for field in ("position", "orientation", "velocity"):
+        if getattr(start, field, None) is None:
+            raise ScenarioError(f"{source}: the planning problem's initial state has no {field}")
+    centre, left, right = _route_lines(cr, problem, source)
+    s_start = _start_arc_length(centre, start, source)
+    s_end = _goal_arc_length(centre, problem, s_start, source)
+    trimmed = substring(centre, s_start, s_end)
+    points = np.asarray(shapely.segmentize(trimmed, POINT_SPACING).coords)
+    try:
+        reference = ReferencePath.from_points(points, smoothing=0.0)
+    except PathError as err:
+        raise ScenarioError(f"{source}: the route's centre line: {err}") from None
+    half_width = float(
+        min(shapely.distance(shapely.points(points), bound).min() for bound in (left, right))
+    )
+    start_step = int(start.time_step)
+    listed_obstacles = sorted(
+        (*cr.static_obstacles, *cr.dynamic_obstacles), key=lambda o: o.obstacle_id
+    )
+    obstacles = tuple(_imported_obstacle(o, cr.dt, start_step, source) for o in listed_obstacles)
+    for kind, found in (
+        ("environment", cr.environment_obstacle),
+        ("phantom", cr.phantom_obstacle),
+    ):
+        if found:
+            raise ScenarioError(
+                f"{source}: {len(found)} {kind} obstacle(s) (id {found[0].obstacle_id}): nearlimit reads static and dynamic obstacles only"
+            )
+    return validated_scenario(
+        Scenario(
+            name=path.stem,
+            mu=mu,
+            start_speed=float(start.velocity),
+            path=reference,
+            obstacles=obstacles,
+            duration=_duration(problem, cr.dt, start_step),
+            source=source,
+            half_width=half_width,
+        )
+    )
+
+
+def _read(path: Path):
+    try:
+        return CommonRoadFileReader(str(path)).open()
+    except Exception as err:  # lxml, the reader's asserts: a file it cannot read
+        raise ScenarioError(
+            f"{path}: not a readable CommonRoad file: {type(err).__name__}: {err}"
+        ) from None
+
+
+def _route_lines(cr, problem, source: str):
+    """(centre, left, right) shapely LineStrings of the shortest route without a lane change."""
+    network = cr.lanelet_network
+    try:
+        routes = RoutePlanner(network, problem, logging_level=logging.CRITICAL).plan_routes()
+    except ValueError as err:  # the route planner's own words: no start lanelet, no route
+        raise ScenarioError(f"{source}: no route for the planning problem: {err}") from None
+    lanes = []
+    for route in routes:
+        ids = list(route.lanelet_ids)
+        if ids and all(
+            b in network.find_lanelet_by_id(a).successor for a, b in itertools.pairwise(ids)
+        ):
+            lanes.append(ids)
+    if not lanes:
+        shown = " -> ".join(str(i) for i in routes[0].lanelet_ids)
+        raise ScenarioError(
+            f"{source}: every route needs a lane change (e.g. lanelets {shown}); nearlimit follows one lane"
+        )
+    merged = [_merged(network, ids) for ids in lanes]
+    lane = min(merged, key=lambda m: shapely.LineString(m.center_vertices).length)
+    return tuple(
+        shapely.LineString(v)
+        for v in (lane.center_vertices, lane.left_vertices, lane.right_vertices)
+    )
+
+
+def _merged(network, ids: list[int]) -> Lanelet:
+    """The lanelets ``ids`` (each the previous one's successor) as one lanelet."""
+    lane = network.find_lanelet_by_id(ids[0])
+    for lanelet_id in ids[1:]:
+        lane = Lanelet.merge_lanelets(lane, network.find_lanelet_by_id(lanelet_id))
+    return lane
+
+
+def _heading_along(line, s: float) -> float:
+    """Direction of a polyline at arc length s, rad (of the chord over +-0.5 m)."""
+    a = np.asarray(line.interpolate(max(s - 0.5, 0.0)).coords[0])
+    b = np.asarray(line.interpolate(min(s + 0.5, line.length)).coords[0])
+    return float(np.arctan2(b[1] - a[1], b[0] - a[0]))
+
+
+def _start_arc_length(centre, start, source: str) -> float:
+    """Arc length of the initial position's closest point on the centre line, m (checked)."""
+    position = (
+        np.asarray(start.position, dtype=float) if isinstance(start.position, np.ndarray) else None
+    )
+    if position is None or position.shape != (2,):
+        raise ScenarioError(
+            f"{source}: the initial state's position must be a point, got {start.position!r}"
+        )
+    if not isinstance(start.orientation, int | float) or not isinstance(
+        start.velocity, int | float
+    ):
+        raise ScenarioError(
+            f"{source}: the initial state's orientation and velocity must be numbers, not intervals"
+        )
+    if start.velocity < 0:
+        raise ScenarioError(f"{source}: the initial velocity must be >= 0, got {start.velocity}")
+    point = shapely.Point(position)
+    s = float(centre.project(point))
+    offset = float(centre.distance(point))
+    if offset > START_OFFSET_LIMIT:
+        raise ScenarioError(
+            f"{source}: the initial position is {offset:.2f} m from the route's centre line (at most {START_OFFSET_LIMIT} m: the run starts on it)"
+        )
+    error = float(_wrapped(start.orientation - _heading_along(centre, s)))
+    if abs(error) > START_HEADING_LIMIT:
+        raise ScenarioError(
+            f"{source}: the initial orientation is {error:.2f} rad off the route's direction (at most {START_HEADING_LIMIT} rad: the run starts along it)"
+        )
+    return s
+
+
+def _goal_arc_length(centre, problem, s_start: float, source: str) -> float:
+    """Arc length where the reference ends: the nearest goal position's closest point ahead
+    of the start, or the route's end when no goal state has a position, m."""
+    goals = [
+        state.position
+        for state in problem.goal.state_list
+        if getattr(state, "position", None) is not None
+    ]
+    if not goals:
+        return float(centre.length)
+    ahead = [
+        s
+        for s in (float(centre.project(_shape_geometry(g).centroid)) for g in goals)
+        if s > s_start
+    ]
+    if not ahead:
+        raise ScenarioError(f"{source}: no goal position lies ahead of the start along the route")
+    return min(ahead)
+
+
+def _duration(problem, dt: float, start_step: int) -> float | None:
+    """The latest time a goal state allows, s from the start (None when no state bounds it)."""
+    ends = []
+    for state in problem.goal.state_list:
+        step = getattr(state, "time_step", None)
+        if step is not None:
+            ends.append(step.end if isinstance(step, Interval) else step)
+    return (max(ends) - start_step) * dt if ends else None
+
+
+def _shape_geometry(shape: Shape):
+    """A shapely geometry of any CommonRoad shape (a group as the union of its shapes)."""
+    members = getattr(shape, "shapes", None)
+    if members is not None:
+        return shapely.union_all([_shape_geometry(m) for m in members])
+    return shape.shapely_object
+
+
+def covering_circle(shape: Shape, where: str) -> tuple[np.ndarray, float]:
+    """(centre (2,) m, radius m) of a circle that covers ``shape``, in the shape's own frame.
+
+    A Circle is itself; any other shape (a Rectangle, a Polygon, a ShapeGroup) gets its
+    smallest enclosing circle (shapely's ``minimum_bounding_circle``): a rectangle its
+    circumscribed circle, of radius half its diagonal. ScenarioError when the shape is empty
+    or a point.
+    """
+    if isinstance(shape, Circle):
+        return np.asarray(shape.center, dtype=float), float(shape.radius)
+    geometry = _shape_geometry(shape)
+    radius = float(shapely.minimum_bounding_radius(geometry)) if not geometry.is_empty else 0.0
+    if not radius > 0:
+        raise ScenarioError(
+            f"{where}: its {type(shape).__name__} shape is empty; no circle covers it"
+        )
+    centre = shapely.minimum_bounding_circle(geometry).centroid
+    return np.array([centre.x, centre.y]), radius
+
+
+def _placed(state, local: np.ndarray, where: str) -> np.ndarray:
+    """Ground-frame centre (2,) m of a shape point ``local`` (2,) for an obstacle state."""
+    position = getattr(state, "position", None)
+    if not isinstance(position, np.ndarray) or position.shape != (2,):
+        raise ScenarioError(
+            f"{where}: its state at time step {state.time_step} has no exact position"
+        )
+    if not np.any(local):
+        return np.asarray(position, dtype=float)
+    heading = getattr(state, "orientation", None)
+    if not isinstance(heading, int | float):
+        raise ScenarioError(
+            f"{where}: its shape is off its reference point, and its state at time step {state.time_step} has no exact orientation"
+        )
+    c, s = math.cos(heading), math.sin(heading)
+    return position + np.array([c * local[0] - s * local[1], s * local[0] + c * local[1]])
+
+
+def _imported_obstacle(obstacle, dt: float, start_step: int, source: str) -> CircleObstacle:
+    where = f"{source}: obstacle {obstacle.obstacle_id}"
+    local, radius = covering_circle(obstacle.obstacle_shape, where)
+    if isinstance(obstacle, StaticObstacle):
+        x, y = _placed(obstacle.initial_state, local, where)
+        return CircleObstacle(float(x), float(y), radius)
+    prediction = obstacle.prediction
+    if not isinstance(prediction, TrajectoryPrediction):
+        kind = "no prediction" if prediction is None else f"a {type(prediction).__name__}"
+        raise ScenarioError(
+            f"{where}: a dynamic obstacle with {kind}; nearlimit needs its predicted trajectory (a TrajectoryPrediction)"
+        )
+    states = [obstacle.initial_state, *prediction.trajectory.state_list]
+    times = np.array([(state.time_step - start_step) * dt for state in states], dtype=float)
+    centres = np.array([_placed(state, local, where) for state in states])
+    try:
+        motion = SampledMotion(times, centres)
+    except ValueError as err:
+        raise ScenarioError(f"{where}: its trajectory: {err}") from None
+    x, y = motion.centre_at(0.0)
+    return CircleObstacle(float(x), float(y), radius, trajectory=motion)

@@ -1,0 +1,463 @@
+"""CommonRoad scenarios in and out: our export read back by commonroad-io's own reader, a file
+written by hand in the 2020a format (tests/data/handwritten_2020a.xml), the export -> import
+round trip, errors that name what is missing, and the core without the commonroad extra."""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+import experiments
+from experiments.cli import main
+from experiments.random_scenario import random_scenario
+from experiments.scenario import ScenarioError, load_scenario, parse_scenario
+from nearlimit.envelope import identified_envelope
+from nearlimit.obstacles import CircleObstacle, PathMotion, SampledMotion
+from nearlimit.path import ReferencePath, Straight
+from nearlimit.qss import qss_profile
+
+HANDWRITTEN = Path(__file__).parent / "data" / "handwritten_2020a.xml"
+DT = 0.1  # s, the exported time step (the closed loop's replanning period)
+needs_commonroad = pytest.mark.skipif(
+    importlib.util.find_spec("commonroad") is None
+    or importlib.util.find_spec("commonroad_route_planner") is None,
+    reason="the commonroad extra is not installed: pip install -e '.[commonroad]'",
+)
+
+
+# ---------------------------------------------------------------- sampled motions (no extra)
+
+
+def test_a_sampled_motion_is_linear_between_samples_and_held_outside_them():
+    motion = SampledMotion(
+        np.array([1.0, 2.0, 4.0]), np.array([[0.0, 0.0], [2.0, 1.0], [2.0, 5.0]])
+    )
+    assert motion.centre_at(1.5) == pytest.approx([1.0, 0.5])
+    assert motion.centre_at(3.0) == pytest.approx([2.0, 3.0])
+    assert motion.centre_at(np.array([0.0, 1.0, 9.0])) == pytest.approx(
+        np.array([[0.0, 0.0], [0.0, 0.0], [2.0, 5.0]])
+    )
+    obstacle = CircleObstacle(0.0, 0.0, 0.5, trajectory=motion)
+    assert obstacle.moving and obstacle.centre_at(2.0) == pytest.approx([2.0, 1.0])
+    assert motion.centre_at(np.zeros((3, 2))).shape == (3, 2, 2)
+
+
+@pytest.mark.parametrize(
+    ("times", "centres", "message"),
+    [
+        ([0.0, 1.0, 1.0], [[0, 0], [1, 0], [2, 0]], "increase strictly"),
+        ([0.0], [[0, 0]], "n >= 2"),
+        ([0.0, 1.0], [[0, 0], [1, 0], [2, 0]], "n >= 2"),
+        ([0.0, 1.0], [[0, 0], [np.nan, 0]], "finite"),
+    ],
+)
+def test_a_sampled_motion_refuses_bad_samples(times, centres, message):
+    with pytest.raises(ValueError, match=message):
+        SampledMotion(np.array(times), np.array(centres, dtype=float))
+
+
+def test_an_obstacle_moves_one_way_only():
+    motion = SampledMotion(np.array([0.0, 1.0]), np.array([[0.0, 0.0], [1.0, 0.0]]))
+    path = ReferencePath.from_segments([Straight(50.0)])
+    with pytest.raises(ValueError, match="one way"):
+        CircleObstacle(0.0, 0.0, 1.0, vx=1.0, trajectory=motion)
+    with pytest.raises(ValueError, match="one way"):
+        CircleObstacle(0.0, 0.0, 1.0, along=PathMotion(path, 0.0, 0.0, 2.0), trajectory=motion)
+
+
+# ---------------------------------------------------------------- without the extra
+
+
+def test_without_the_extra_commonroad_files_say_what_to_install_and_the_rest_works(
+    monkeypatch, tmp_path, capsys
+):
+    monkeypatch.setitem(sys.modules, "commonroad", None)  # importing it fails, as uninstalled
+    monkeypatch.delitem(sys.modules, "experiments.commonroad_scenario", raising=False)
+    monkeypatch.delattr(experiments, "commonroad_scenario", raising=False)
+    xml = tmp_path / "road.xml"
+    xml.write_text(HANDWRITTEN.read_text())
+    with pytest.raises(
+        ScenarioError, match=r"needs? the commonroad extra: pip install -e '\.\[commonroad\]'"
+    ):
+        load_scenario(xml)
+    out = tmp_path / "out.xml"
+    assert main(["scenario", "export", "paper-lap", "--commonroad", str(out)]) == 2
+    assert "pip install -e '.[commonroad]'" in capsys.readouterr().err
+    assert not out.exists()
+    run = ["run", str(xml), "--planner", "qss-tracker", "--time-limit", "1", "--out", str(tmp_path)]
+    assert main(run) == 2
+    assert "pip install -e '.[commonroad]'" in capsys.readouterr().err
+    assert len(load_scenario("paper-obstacles").obstacles) == 6  # TOML scenarios need nothing
+
+
+# ---------------------------------------------------------------- export, read back by commonroad-io
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    """(scenario, file) for paper-obstacles and a random scenario with moving obstacles,
+    written by `nearlimit scenario export`."""
+    if importlib.util.find_spec("commonroad") is None:
+        pytest.skip("the commonroad extra is not installed: pip install -e '.[commonroad]'")
+    folder = tmp_path_factory.mktemp("commonroad")
+    random_toml = folder / "random-7-moving.toml"
+    from experiments.random_scenario import write_scenario_toml
+
+    write_scenario_toml(random_scenario(7, moving=True), random_toml, header="random 7 moving")
+    out = {}
+    for name, source in (("paper-obstacles", "paper-obstacles"), ("random-7-moving", random_toml)):
+        path = folder / f"{name}.xml"
+        assert main(["scenario", "export", str(source), "--commonroad", str(path)]) == 0
+        out[name] = (load_scenario(source), path)
+    return out
+
+
+def _read(path):
+    from commonroad.common.file_reader import CommonRoadFileReader
+
+    return CommonRoadFileReader(str(path)).open()
+
+
+@needs_commonroad
+@pytest.mark.parametrize("name", ["paper-obstacles", "random-7-moving"])
+def test_the_exported_lanelets_follow_the_path_with_the_half_width_as_bounds(exported, name):
+    scenario, path = exported[name]
+    cr, _ = _read(path)
+    assert cr.dt == pytest.approx(DT)
+    lanelets = sorted(cr.lanelet_network.lanelets, key=lambda lanelet: lanelet.lanelet_id)
+    assert len(lanelets) >= 2
+    for before, after in itertools.pairwise(lanelets):
+        assert after.lanelet_id in before.successor and before.lanelet_id in after.predecessor
+        assert before.center_vertices[-1] == pytest.approx(after.center_vertices[0], abs=1e-6)
+    reference = scenario.path
+    centre = np.concatenate([lanelet.center_vertices for lanelet in lanelets])
+    s, lateral = reference.project(centre, s_hint=None)
+    assert np.abs(lateral).max() < 1e-5
+    assert s[0] == pytest.approx(0.0, abs=1e-5) and s[-1] == pytest.approx(
+        reference.length, abs=1e-5
+    )
+    assert np.diff(s).max() <= 0.25 + 1e-6  # every 0.25 m at most
+    for side, bound in ((1.0, "left_vertices"), (-1.0, "right_vertices")):
+        points = np.concatenate([getattr(lanelet, bound) for lanelet in lanelets])
+        heading, away = reference.heading_at(s), points - reference.position(s)
+        offset = np.cos(heading) * away[:, 1] - np.sin(heading) * away[:, 0]  # left positive
+        assert offset == pytest.approx(side * scenario.half_width * np.ones_like(offset), abs=1e-5)
+
+
+@needs_commonroad
+@pytest.mark.parametrize("name", ["paper-obstacles", "random-7-moving"])
+def test_the_exported_obstacles_stand_where_ours_are_predicted(exported, name):
+    from commonroad.geometry.shape import Circle
+
+    scenario, path = exported[name]
+    cr, _ = _read(path)
+    static = {o.obstacle_id: o for o in cr.static_obstacles}
+    dynamic = {o.obstacle_id: o for o in cr.dynamic_obstacles}
+    ids = sorted([*static, *dynamic])
+    assert len(ids) == len(scenario.obstacles)
+    last_step = math.ceil((120.0 + 3.0) / DT - 1e-9)  # the time limit plus one planning horizon
+    for obstacle_id, ours in zip(ids, scenario.obstacles, strict=True):
+        theirs = static.get(obstacle_id) or dynamic[obstacle_id]
+        assert isinstance(theirs.obstacle_shape, Circle)
+        assert theirs.obstacle_shape.radius == pytest.approx(ours.radius, abs=1e-6)
+        assert (obstacle_id in dynamic) == ours.moving
+        if not ours.moving:
+            assert theirs.initial_state.position == pytest.approx([ours.x, ours.y], abs=1e-6)
+            continue
+        states = {0: theirs.initial_state} | {
+            st.time_step: st for st in theirs.prediction.trajectory.state_list
+        }
+        assert max(states) == last_step and sorted(states) == list(range(last_step + 1))
+        for k in (0, 1, 37, 250, 1000, last_step - 1):
+            t = k * DT
+            centre = ours.centre_at(t)
+            assert states[k].position == pytest.approx(centre, abs=2e-6)
+            # speed and direction of motion, by a central difference over 1 ms
+            step = (ours.centre_at(t + 1e-3) - ours.centre_at(t - 1e-3)) / 2e-3
+            assert states[k].velocity == pytest.approx(np.hypot(*step), rel=1e-3, abs=1e-4)
+            heading = math.atan2(step[1], step[0])
+            assert math.remainder(states[k].orientation - heading, 2 * math.pi) == pytest.approx(
+                0.0, abs=1e-2
+            )
+
+
+@needs_commonroad
+@pytest.mark.parametrize("name", ["paper-obstacles", "random-7-moving"])
+def test_the_planning_problem_starts_at_the_path_start_and_ends_at_its_end(exported, name):
+    from commonroad.geometry.shape import Rectangle
+
+    scenario, path = exported[name]
+    _, problems = _read(path)
+    (problem,) = problems.planning_problem_dict.values()
+    start = problem.initial_state
+    reference = scenario.path
+    assert start.position == pytest.approx(reference.position(0.0), abs=1e-6)
+    assert start.orientation == pytest.approx(float(reference.heading_at(0.0)), abs=1e-6)
+    assert start.velocity == pytest.approx(scenario.start_speed)
+    (goal,) = problem.goal.state_list
+    assert isinstance(goal.position, Rectangle)
+    assert goal.position.center == pytest.approx(reference.position(reference.length), abs=1e-6)
+    assert goal.position.width == pytest.approx(2 * scenario.half_width)
+    assert (goal.time_step.start, goal.time_step.end) == (0, 1200)  # 120 s, the run's default
+
+
+@needs_commonroad
+def test_a_scenario_duration_is_the_goal_time_and_the_trajectories_cover_it(tmp_path):
+    from experiments.commonroad_scenario import export_commonroad
+
+    toml = {
+        "duration": 40.0,
+        "half_width": 3.5,
+        "segment": [{"kind": "straight", "length": 100.0}],
+        "obstacle": [{"s": 40.0, "offset": 1.0, "radius": 0.5, "speed": 4.0}],
+    }
+    scenario = parse_scenario(toml, "short", "short")
+    export_commonroad(scenario, tmp_path / "short.xml")
+    cr, problems = _read(tmp_path / "short.xml")
+    (problem,) = problems.planning_problem_dict.values()
+    assert problem.goal.state_list[0].time_step.end == 400
+    (car,) = cr.dynamic_obstacles
+    final = car.prediction.trajectory.state_list[-1]
+    assert final.time_step == 430
+    assert final.position == pytest.approx([40.0 + 4.0 * 43.0, 1.0], abs=1e-6)  # straight on
+    assert final.velocity == pytest.approx(4.0)
+    assert final.orientation == pytest.approx(0.0, abs=1e-9)
+
+
+# ---------------------------------------------------------------- the round trip
+
+
+@needs_commonroad
+@pytest.mark.parametrize("name", ["paper-obstacles", "random-7-moving"])
+def test_export_then_import_gives_the_same_scenario(exported, name):
+    scenario, path = exported[name]
+    back = load_scenario(path)  # the .xml path goes to the CommonRoad reader
+    assert back.name == scenario.name  # the file's stem
+    assert (back.mu, back.start_speed, back.duration) == (1.0, scenario.start_speed, 120.0)
+    assert back.half_width == pytest.approx(scenario.half_width, abs=1e-3)
+    assert back.half_width <= scenario.half_width + 1e-9  # never wider than the road
+    ours, theirs = scenario.path, back.path
+    assert theirs.length == pytest.approx(ours.length, abs=1e-3)
+    s = np.linspace(0.0, ours.length, 4000)
+    s_back, lateral = theirs.project(ours.position(s), s_hint=s)
+    assert np.abs(lateral).max() < 1e-3
+    assert np.abs(s_back - s).max() < 2e-3
+    heading_error = np.remainder(theirs.heading_at(s_back) - ours.heading_at(s) + np.pi, 2 * np.pi)
+    assert np.abs(heading_error - np.pi).max() < 5e-3
+    assert len(back.obstacles) == len(scenario.obstacles)
+    samples = np.arange(0.0, 123.0, DT)
+    between = samples + DT / 2
+    for o, b in zip(scenario.obstacles, back.obstacles, strict=True):
+        assert b.radius == pytest.approx(o.radius, abs=1e-6)
+        assert b.moving == o.moving
+        assert np.abs(b.centre_at(samples) - o.centre_at(samples)).max() < 2e-6
+        # between samples the import interpolates linearly: within the chord's sagitta on a curve
+        assert np.abs(b.centre_at(between) - o.centre_at(between)).max() < 1e-2
+
+
+# ---------------------------------------------------------------- a file written by hand
+
+
+def _trajectory_centre(k: int) -> np.ndarray:
+    """The hand-written car's covering centre at time step k: its reference point (20 + 0.5 k
+    cos h, 2.25 + 0.5 k sin h), h = -0.04 rad, plus its rectangle's centre 1 m ahead of it."""
+    h = -0.04
+    return np.array([20.0 + (0.5 * k + 1.0) * math.cos(h), 2.25 + (0.5 * k + 1.0) * math.sin(h)])
+
+
+@needs_commonroad
+def test_a_handwritten_file_gives_its_route_width_start_goal_and_time():
+    scenario = load_scenario(HANDWRITTEN)
+    assert scenario.name == "handwritten_2020a" and scenario.mu == 1.0
+    assert (scenario.start_speed, scenario.duration) == (8.0, pytest.approx(30.0))
+    # Narrowest at the goal, 25 m into the last straight, whose bounds close from 3.75 m to 3.0 m
+    # over 50 m: 3.375 m across, measured square to the bound.
+    assert scenario.half_width == pytest.approx(3.375 / math.hypot(1.0, 0.75 / 50.0), abs=1e-3)
+    reference = scenario.path
+    assert reference.position(0.0) == pytest.approx([5.0, 0.25], abs=1e-6)
+    assert float(reference.heading_at(0.0)) == pytest.approx(0.0, abs=1e-6)
+    assert reference.position(reference.length) == pytest.approx([112.8562, 32.4991], abs=1e-4)
+    chord = 2 * 49.75 * math.sin(math.radians(2.5))  # the arc drawn as nine 5 deg chords
+    assert reference.length == pytest.approx(55.0 + 9 * chord + 25.0, abs=0.02)
+    # The centre polyline (the midpoints of the bounds): the straight at y = 0.25, the arc's
+    # vertices at radius 49.75 m, the last straight. The spline through its points runs within
+    # the chords' sagitta of it (it bends out towards the arc the chords cut), and within
+    # 1 mm of the straight away from its join with the arc.
+    arc = [math.radians(-90 + 5 * k) for k in range(10)]
+    vertices = [(5.0, 0.25)] + [(60 + 49.75 * math.cos(a), 50 + 49.75 * math.sin(a)) for a in arc]
+    polyline = shapely.LineString([*vertices, (112.8562, 32.4991)])
+    sagitta = chord**2 / (8 * 49.75)
+    assert shapely.distance(shapely.points(reference.xy), polyline).max() < sagitta + 5e-3
+    assert np.abs(reference.xy[reference.s < 45.0, 1] - 0.25).max() < 1e-3
+    on_arc = (reference.s > 58.0) & (reference.s < 91.0)
+    radius = np.hypot(reference.xy[on_arc, 0] - 60.0, reference.xy[on_arc, 1] - 50.0)
+    assert np.abs(radius - 49.75).max() < 0.01
+    assert reference.curvature[on_arc] == pytest.approx(1 / 49.75, rel=0.2)
+
+
+@needs_commonroad
+def test_a_handwritten_file_gives_circles_that_cover_each_shape():
+    parked, debris, car = load_scenario(HANDWRITTEN).obstacles  # in the order of their ids
+    # a 4.5 m x 2 m rectangle: its circumscribed circle
+    assert (parked.x, parked.y) == pytest.approx((30.0, -1.5))
+    assert parked.radius == pytest.approx(math.hypot(4.5, 2.0) / 2) and not parked.moving
+    # the triangle (-1, -0.5), (1, -0.5), (0, 1), turned by pi/8: its circumcircle (acute),
+    # centre (0, -1/12) in its own frame, radius 13/12
+    where = np.array(
+        [60 + 48.75 * math.cos(math.radians(-67.5)), 50 + 48.75 * math.sin(math.radians(-67.5))]
+    )
+    turn = math.pi / 8
+    centre = where + (-1 / 12) * np.array([-math.sin(turn), math.cos(turn)])
+    assert (debris.x, debris.y) == pytest.approx(tuple(centre), abs=2e-4)
+    assert debris.radius == pytest.approx(13 / 12, rel=1e-6) and not debris.moving
+    # a 4 m x 1.8 m car whose rectangle sits 1 m ahead of its reference point, on its trajectory
+    assert car.moving and car.radius == pytest.approx(math.hypot(2.0, 0.9))
+    for k in (0, 7, 20):
+        assert car.centre_at(k * DT) == pytest.approx(_trajectory_centre(k), abs=2e-4)
+    assert car.centre_at(0.35) == pytest.approx(
+        (_trajectory_centre(3) + _trajectory_centre(4)) / 2, abs=2e-4
+    )
+    assert car.centre_at(5.0) == pytest.approx(_trajectory_centre(20), abs=2e-4)  # held after 2 s
+
+
+def _planning_problem(text: str) -> str:
+    return re.search(r"  <planningProblem.*?</planningProblem>\n", text, re.S).group(0)
+
+
+def _edits():
+    """(name, edit of the hand-written file's text, words the error must hold)."""
+    start = "<x>5.0000</x>\n          <y>0.2500</y>"
+    goal = "<x>112.8562</x>\n            <y>32.4991</y>"
+    trajectory = r"    <trajectory>.*?</trajectory>\n"
+    occupancy = (
+        "    <occupancySet>\n      <occupancy>\n        <shape>\n          <circle>\n"
+        "            <radius>1.0</radius>\n          </circle>\n        </shape>\n"
+        "        <time>\n          <exact>1</exact>\n        </time>\n      </occupancy>\n"
+        "    </occupancySet>\n"
+    )
+    point = "        <point>\n          <x>1.0</x>\n          <y>1.0</y>\n        </point>\n"
+    return [
+        (
+            "no planning problem",
+            lambda t: t.replace(_planning_problem(t), ""),
+            "exactly one planning problem (nearlimit drives one car), found 0",
+        ),
+        (
+            "two planning problems",
+            lambda t: t.replace(
+                _planning_problem(t),
+                _planning_problem(t) + _planning_problem(t).replace('id="300"', 'id="301"'),
+            ),
+            "found 2 (300, 301)",
+        ),
+        (
+            "start off every lanelet",
+            lambda t: t.replace(start, start.replace("0.2500", "30.0000")),
+            "no route for the planning problem",
+        ),
+        (
+            "start off the centre line",
+            lambda t: t.replace(start, start.replace("0.2500", "1.2500")),
+            "1.00 m from the route's centre line",
+        ),
+        (
+            "goal behind the start",
+            lambda t: t.replace(goal, "<x>2.0000</x>\n            <y>0.2500</y>"),
+            "no goal position lies ahead of the start",
+        ),
+        (
+            "no trajectory",
+            lambda t: re.sub(trajectory, "", t, flags=re.S),
+            "obstacle 200: a dynamic obstacle with no prediction",
+        ),
+        (
+            "set-based prediction",
+            lambda t: re.sub(trajectory, occupancy, t, flags=re.S),
+            "obstacle 200: a dynamic obstacle with a SetBasedPrediction",
+        ),
+        (
+            "a shape no circle covers",
+            lambda t: re.sub(
+                r"      <polygon>.*?</polygon>\n",
+                "      <polygon>\n" + 3 * point + "      </polygon>\n",
+                t,
+                flags=re.S,
+            ),
+            "obstacle 101: its Polygon shape is empty",
+        ),
+        ("not XML", lambda t: "a text file", "not a readable CommonRoad file"),
+    ]
+
+
+@needs_commonroad
+@pytest.mark.parametrize(
+    ("edit", "words"), [(e, w) for _, e, w in _edits()], ids=[n for n, _, _ in _edits()]
+)
+def test_a_scenario_that_cannot_be_used_gets_an_error_naming_what_is_missing(tmp_path, edit, words):
+    text = edit(HANDWRITTEN.read_text())
+    assert text != HANDWRITTEN.read_text()
+    path = tmp_path / "bad.xml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as error:
+        load_scenario(path)
+    assert str(error.value).startswith(str(path)) and words in str(error.value)
+
+
+@needs_commonroad
+def test_a_route_that_needs_a_lane_change_is_refused(tmp_path):
+    # A second lane left of the first (bounds y = 4 and 8); the goal on it, the start on lane 1.
+    text = HANDWRITTEN.read_text()
+    lane = (
+        '  <lanelet id="4">\n    <leftBound>\n'
+        + "".join(
+            f"      <point>\n        <x>{x}</x>\n        <y>8.0</y>\n      </point>\n"
+            for x in (0.0, 60.0)
+        )
+        + "    </leftBound>\n    <rightBound>\n"
+        + "".join(
+            f"      <point>\n        <x>{x}</x>\n        <y>4.0</y>\n      </point>\n"
+            for x in (0.0, 60.0)
+        )
+        + '    </rightBound>\n    <adjacentRight ref="1" drivingDir="same"/>\n'
+        + "    <laneletType>urban</laneletType>\n  </lanelet>\n"
+    )
+    text = text.replace(
+        '    <successor ref="2"/>\n',
+        '    <successor ref="2"/>\n    <adjacentLeft ref="4" drivingDir="same"/>\n',
+        1,
+    )
+    text = text.replace('  <lanelet id="2">', lane + '  <lanelet id="2">')
+    text = text.replace(
+        "<x>112.8562</x>\n            <y>32.4991</y>", "<x>50.0000</x>\n            <y>6.0000</y>"
+    )
+    path = tmp_path / "lane_change.xml"
+    path.write_text(text)
+    with pytest.raises(
+        ScenarioError, match=r"every route needs a lane change .*nearlimit follows one lane"
+    ):
+        load_scenario(path)
+
+
+@needs_commonroad
+def test_run_reads_a_commonroad_file_with_the_mu_flag(tmp_path):
+    out = tmp_path / "run"
+    args = ["run", str(HANDWRITTEN), "--mu", "0.7", "--planner", "qss-tracker", "--time-limit", "1"]
+    assert main([*args, "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    scenario = load_scenario(HANDWRITTEN)
+    assert summary["scenario"] == "handwritten_2020a"
+    assert summary["half_width_m"] == pytest.approx(scenario.half_width)
+    # The QSS lap of this path at mu = 0.7, computed here: the file's own default (1) gives another.
+    expected = qss_profile(scenario.path, identified_envelope().scaled(0.7), 8.0).lap_time
+    assert summary["qss_lap_time_s"] == pytest.approx(expected, rel=1e-9)
+    at_mu_1 = qss_profile(scenario.path, identified_envelope().scaled(1.0), 8.0).lap_time
+    assert abs(at_mu_1 - expected) > 0.3
