@@ -13,31 +13,47 @@ from __future__ import annotations
 
 import numpy as np
 
-from nearlimit.models import double_integrator
+from nearlimit.models import DIU, double_integrator
 from nearlimit.planning import DI, PlanRequest
+
+# Where the Euler step's Jacobians can be nonzero: A = I + h df/dx has these off-identity
+# entries (row, column), B = h df/du these; every other entry of A - I and of B is exactly 0.
+STATE_JACOBIAN_ENTRIES = (
+    (DI.X, DI.PSI), (DI.X, DI.VX), (DI.X, DI.VY),
+    (DI.Y, DI.PSI), (DI.Y, DI.VX), (DI.Y, DI.VY),
+    (DI.PSI, DI.VPSI),
+    (DI.S, DI.VX), (DI.S, DI.VY),
+)  # fmt: skip
+CONTROL_JACOBIAN_ENTRIES = ((DI.VX, DIU.UX), (DI.VY, DIU.UY), (DI.VPSI, DIU.UY))
 
 
 def euler_jacobians(states: np.ndarray, controls: np.ndarray, step: float, gamma: float):
-    """(A (K, 7, 7), B (K, 7, 2), c (K, 7)) of the Euler step around states (K+1, 7), controls (K, 2)."""
+    """(A (K, 7, 7), B (K, 7, 2), c (K, 7)) of the Euler step around states (K+1, 7) (the
+    last one unused), controls (K, 2): x+ ~ A_k x + B_k u + c_k, exact at (x_k, u_k).
+    Nonzero only at the identity, :data:`STATE_JACOBIAN_ENTRIES` and
+    :data:`CONTROL_JACOBIAN_ENTRIES`."""
     steps = controls.shape[0]
+    x = states[:steps]
+    psi, vx, vy = x[:, DI.PSI], x[:, DI.VX], x[:, DI.VY]
+    cs, sn = np.cos(psi), np.sin(psi)
+    speed = np.maximum(np.hypot(vx, vy), 1e-6)
     A = np.tile(np.eye(7), (steps, 1, 1))
+    A[:, DI.X, DI.PSI] = step * (-vx * sn - vy * cs)
+    A[:, DI.X, DI.VX] = step * cs
+    A[:, DI.X, DI.VY] = -step * sn
+    A[:, DI.Y, DI.PSI] = step * (vx * cs - vy * sn)
+    A[:, DI.Y, DI.VX] = step * sn
+    A[:, DI.Y, DI.VY] = step * cs
+    A[:, DI.PSI, DI.VPSI] = step
+    A[:, DI.S, DI.VX] = step * vx / speed
+    A[:, DI.S, DI.VY] = step * vy / speed
     B = np.zeros((steps, 7, 2))
-    c = np.zeros((steps, 7))
-    for k in range(steps):
-        x, u = states[k], controls[k]
-        psi, vx, vy = x[DI.PSI], x[DI.VX], x[DI.VY]
-        cs, sn = np.cos(psi), np.sin(psi)
-        speed = max(np.hypot(vx, vy), 1e-6)
-        jac = np.zeros((7, 7))
-        jac[DI.X, [DI.PSI, DI.VX, DI.VY]] = (-vx * sn - vy * cs, cs, -sn)
-        jac[DI.Y, [DI.PSI, DI.VX, DI.VY]] = (vx * cs - vy * sn, sn, cs)
-        jac[DI.PSI, DI.VPSI] = 1.0
-        jac[DI.S, [DI.VX, DI.VY]] = (vx / speed, vy / speed)
-        A[k] += step * jac
-        B[k, DI.VX, 0] = step
-        B[k, DI.VY, 1] = step
-        B[k, DI.VPSI, 1] = step * gamma
-        c[k] = x + step * double_integrator(x, u, gamma) - A[k] @ x - B[k] @ u
+    B[:, DI.VX, DIU.UX] = step
+    B[:, DI.VY, DIU.UY] = step
+    B[:, DI.VPSI, DIU.UY] = step * gamma
+    # the model on all stages at once: each row of x.T is one state across the stages
+    derivative = np.reshape(double_integrator(x.T, controls.T, gamma), (7, steps)).T
+    c = x + step * derivative - np.einsum("kij,kj->ki", A, x) - np.einsum("kij,kj->ki", B, controls)
     return A, B, c
 
 

@@ -21,10 +21,8 @@ from __future__ import annotations
 
 import logging
 import time
-import warnings
 from dataclasses import dataclass, field
 
-import cvxpy as cp
 import numpy as np
 
 from nearlimit.car import CarGeometry
@@ -34,7 +32,15 @@ from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds, stage_speed_profile
 from nearlimit.planning import DI, Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
-from planner_convex.linearize import euler_jacobians, parabola_planes, reference_lines, rollout
+from planner_convex.linearize import (
+    CONTROL_JACOBIAN_ENTRIES,
+    STATE_JACOBIAN_ENTRIES,
+    euler_jacobians,
+    parabola_planes,
+    reference_lines,
+    rollout,
+)
+from planner_convex.subproblem import ClarabelSettings, ConvexSubproblem
 
 logger = logging.getLogger(__name__)
 
@@ -59,6 +65,7 @@ class ScpSettings:
     car: CarGeometry = field(default_factory=CarGeometry)  # its half width sets the corridor
     road_margin: float = ROAD_MARGIN  # m, the CoG corridor keeps this beyond the car's half width
     fallback_deceleration: float = 6.0  # m/s^2
+    solver: ClarabelSettings = field(default_factory=ClarabelSettings)  # the subproblems'
 
 
 class ScpPlanner:
@@ -78,80 +85,25 @@ class ScpPlanner:
         self.settings = settings or ScpSettings()
         self.name = name
         self.steps = round(self.horizon.horizon / self.horizon.step)
-        self._build()
-        self._previous: Plan | None = None
-        self._new_solver = True  # the next solve builds Clarabel's solver anew
-
-    def _build(self) -> None:
-        K, slots, s = self.steps, self.settings.obstacle_slots, self.settings
-        w = s.weights
-        w_v, w_x, w_y, w_o, w_u = w.speed, w.x, w.y, w.obstacle, w.control
-        x = cp.Variable((K + 1, 7), name="x")
-        u = cp.Variable((K, 2), name="u")
-        o = cp.Variable(K, nonneg=True, name="o_tol")
-        r = cp.Variable(K, nonneg=True, name="r_tol")  # road-corridor slack (nearlimit.corridor)
-        p = {
-            "x0": cp.Parameter(7),
-            "A": [cp.Parameter((7, 7)) for _ in range(K)],
-            "B": [cp.Parameter((7, 2)) for _ in range(K)],
-            "c": [cp.Parameter(7) for _ in range(K)],
-            "ax": cp.Parameter(K), "bx": cp.Parameter(K), "ay": cp.Parameter(K), "by": cp.Parameter(K),
-            "v_max": cp.Parameter(K),
-            "inv_axes": cp.Parameter((K, 2), nonneg=True),
-            "poly_a": cp.Parameter((2, 2)), "poly_b": cp.Parameter(2),
-            "a_min": cp.Parameter(), "a_max": cp.Parameter(),
-            "g0": cp.Parameter((K, slots)), "gx": cp.Parameter((K, slots)), "gy": cp.Parameter((K, slots)),
-            "x_bar": cp.Parameter((K + 1, 7)), "u_bar": cp.Parameter((K, 2)),
-            "road_nx": cp.Parameter(K), "road_ny": cp.Parameter(K),
-            "road_lo": cp.Parameter(K), "road_hi": cp.Parameter(K),
-        }  # fmt: skip
-        constraints = [x[0] == p["x0"]]
-        constraints += [
-            x[k + 1] == p["A"][k] @ x[k] + p["B"][k] @ u[k] + p["c"][k] for k in range(K)
-        ]
-        constraints += [
-            cp.norm(cp.multiply(p["inv_axes"], u), 2, axis=1) <= 1
-        ]  # friction ellipse, SOC
-        constraints += [
-            u @ p["poly_a"].T <= np.ones((K, 1)) @ cp.reshape(p["poly_b"], (1, 2), order="C")
-        ]
-        constraints += [u[:, 0] >= p["a_min"], u[:, 0] <= p["a_max"]]
-        for j in range(slots):
-            constraints.append(
-                o
-                >= p["g0"][:, j]
-                + cp.multiply(p["gx"][:, j], x[1:, DI.X])
-                + cp.multiply(p["gy"][:, j], x[1:, DI.Y])
-            )
-        across = cp.multiply(p["road_nx"], x[1:, DI.X]) + cp.multiply(p["road_ny"], x[1:, DI.Y])
-        constraints += [across <= p["road_hi"] + r, across >= p["road_lo"] - r]
-        sigma = x[1:, DI.S]
-        cost = (
-            w_v * cp.sum_squares(p["v_max"] - x[1:, DI.VX])
-            + w_x * cp.sum_squares(x[1:, DI.X] - p["ax"] - cp.multiply(p["bx"], sigma))
-            + w_y * cp.sum_squares(x[1:, DI.Y] - p["ay"] - cp.multiply(p["by"], sigma))
-            + w_o * cp.sum_squares(o)
-            + w.road * cp.sum_squares(r)
-            + w_u * cp.sum_squares(u)
-            + self.settings.trust_weight
-            * (cp.sum_squares(x - p["x_bar"]) + cp.sum_squares(u - p["u_bar"]))
+        self.subproblem = ConvexSubproblem(
+            self.steps,
+            self.settings.weights,
+            self.settings.trust_weight,
+            self.settings.obstacle_slots,
+            self.settings.solver,
         )
-        self.problem = cp.Problem(cp.Minimize(cost), constraints)
-        if not self.problem.is_dpp():
-            raise RuntimeError(
-                "the SCP subproblem is not DPP: it would be recompiled at every solve"
-            )
-        self._x, self._u, self._o, self._p = x, u, o, p
+        self._previous: Plan | None = None
 
     def reset(self) -> None:
         self._previous = None
 
     def forget_solver_memory(self) -> None:
-        """:meth:`reset`, and CVXPY's cached Clarabel solver too (updated in place from solve
-        to solve, it keeps the scaling of the first problem it solved): the next run plans as
-        a planner just built would (a sweep reuses planners). The compiled problem stays."""
+        """:meth:`reset`, and the persistent Clarabel solver too (updated in place from solve
+        to solve, it keeps the equilibration of the first problem it solved): the next run
+        plans as a planner just built would (a sweep reuses planners). The compiled
+        subproblem stays."""
         self.reset()
-        self._new_solver = True
+        self.subproblem.forget_solver()
 
     def snapshot(self) -> Plan | None:
         """What the next solve starts from (:class:`nearlimit.planning.WarmStartedPlanner`)."""
@@ -175,22 +127,27 @@ class ScpPlanner:
                 )
         return np.zeros((self.steps, 2))
 
-    def _set_parameters(self, request, states, controls, coefficients, mask, env) -> None:
-        p = self._p
+    def _linearization(self, request, states, controls, coefficients, mask) -> dict:
+        """The subproblem's parameters that depend on the linearization point (states
+        (K+1, 7), controls (K, 2), the stages' parabolas ``coefficients`` / ``mask``)."""
         A, B, c = euler_jacobians(states, controls, request.step, self.gamma)
-        for k in range(self.steps):
-            p["A"][k].value, p["B"][k].value, p["c"][k].value = A[k], B[k], c[k]
-        p["ax"].value, p["bx"].value, p["ay"].value, p["by"].value = reference_lines(
-            request, states[1:, DI.S]
-        )
+        ax, bx, ay, by = reference_lines(request, states[1:, DI.S])
         g0, gx, gy = parabola_planes(coefficients, mask, states[1:, DI.X], states[1:, DI.Y])
-        p["g0"].value, p["gx"].value, p["gy"].value = g0, gx, gy
-        p["x_bar"].value, p["u_bar"].value = states, controls
         normals, lower, upper = road_corridor(
             request, states[1:, DI.S], self.road_inset, states[1:, [DI.X, DI.Y]]
         )
-        p["road_nx"].value, p["road_ny"].value = normals[:, 0], normals[:, 1]
-        p["road_lo"].value, p["road_hi"].value = lower, upper
+        rows, cols = np.array(STATE_JACOBIAN_ENTRIES).T
+        control_rows, control_cols = np.array(CONTROL_JACOBIAN_ENTRIES).T
+        return {
+            "jacobian": A[:, rows, cols],
+            "control_gain": B[:, control_rows, control_cols],
+            "offset": c,
+            "ax": ax, "bx": bx, "ay": ay, "by": by,
+            "g0": g0, "gx": gx, "gy": gy,
+            "x_bar": states, "u_bar": controls,
+            "road_nx": normals[:, 0], "road_ny": normals[:, 1],
+            "road_lo": lower, "road_hi": upper,
+        }  # fmt: skip
 
     @property
     def road_inset(self) -> float:
@@ -248,12 +205,15 @@ class ScpPlanner:
         if not np.all(np.isfinite(request.state)):
             return self._fail(request, "invalid request", "state is not finite", start)
         env = request.envelope
-        p = self._p
         x0 = np.concatenate([request.state, [0.0]])
-        p["x0"].value = x0
-        p["inv_axes"].value = np.tile([1.0 / env.alpha, 1.0 / env.beta], (self.steps, 1))
-        p["poly_a"].value, p["poly_b"].value = env.polygon_matrix, env.polygon_rhs
-        p["a_min"].value, p["a_max"].value = request.a_min, request.a_max
+        fixed = {
+            "x0": x0,
+            "inv_axes": np.tile([1.0 / env.alpha, 1.0 / env.beta], (self.steps, 1)),
+            "poly_a": env.polygon_matrix,
+            "poly_b": env.polygon_rhs,
+            "a_min": np.array(request.a_min),
+            "a_max": np.array(request.a_max),
+        }
         controls = np.clip(
             self._initial_controls(request), [request.a_min, -np.inf], [request.a_max, np.inf]
         )
@@ -271,28 +231,16 @@ class ScpPlanner:
                 self.settings.obstacle_slots,
                 self.settings.obstacle_window,
             )
-            self._set_parameters(request, states, controls, coefficients, mask, env)
-            p["v_max"].value = self.speed_targets(request, states, profile)
-            try:
-                with warnings.catch_warnings():
-                    # CVXPY warns on an inaccurate solution; the status check below handles it.
-                    warnings.simplefilter("ignore", UserWarning)
-                    self.problem.solve(solver=cp.CLARABEL, warm_start=not self._new_solver)
-                self._new_solver = False
-            except cp.error.SolverError as err:
-                status = f"solver error: {err}"
-                break
-            status = self.problem.status
-            solver_time += float(self.problem.solver_stats.solve_time or 0.0)
-            if (
-                status != cp.OPTIMAL
-                or self._u.value is None
-                or not np.all(np.isfinite(self._u.value))
-            ):
+            values = self._linearization(request, states, controls, coefficients, mask)
+            values.update(fixed, v_max=self.speed_targets(request, states, profile))
+            solution = self.subproblem.solve(values)
+            status = solution.status
+            solver_time += solution.solve_time_s
+            if not solution.solved:
                 break  # never linearize around a failed or inaccurate iterate
-            new_controls = np.array(self._u.value)
-            change = float(np.max(np.abs(new_controls - controls)))
-            controls, accepted = new_controls, True
+            change = float(np.max(np.abs(solution.controls - controls)))
+            controls, accepted = solution.controls, True
+            aimed_at = values["v_max"]  # the speed targets of the last accepted subproblem
             states = rollout(x0, controls, request.step, self.gamma)
             if change < self.settings.tolerance:
                 break
@@ -325,7 +273,7 @@ class ScpPlanner:
             solver_time_s=solver_time,
             max_violation=float(max(-margins.min(), 0.0)),
             s0=request.s0,
-            speed_target=np.array(p["v_max"].value),
+            speed_target=aimed_at,
         )
         self._previous = plan
         return plan

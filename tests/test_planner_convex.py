@@ -1,5 +1,6 @@
-"""planner_convex: DPP and single compilation, convex constraints, conservative
-linearization, agreement with the converged NLP, failure behaviour."""
+"""planner_convex: DPP, one compiled program and one Clarabel solver updated in place (each
+solve as a fresh CVXPY solve), convex constraints, the linearizations, agreement with the
+converged NLP, failure behaviour."""
 
 from dataclasses import replace
 
@@ -15,7 +16,14 @@ from nearlimit.models import double_integrator
 from nearlimit.obstacles import CircleObstacle, bounding_parabola, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from planner_convex import ScpPlanner, ScpSettings
-from planner_convex.linearize import parabola_planes
+from planner_convex.linearize import (
+    CONTROL_JACOBIAN_ENTRIES,
+    STATE_JACOBIAN_ENTRIES,
+    euler_jacobians,
+    parabola_planes,
+    rollout,
+)
+from planner_convex.subproblem import ClarabelSettings
 from planner_nlp import NlpPlanner, NlpSettings
 
 ENV = identified_envelope()
@@ -41,14 +49,104 @@ def _request(path, s, speed, offset=0.0, obstacles=(), time=0.0):
     )
 
 
-def test_subproblem_is_dpp_and_compiled_once(scp):
-    assert scp.problem.is_dpp()
-    scp.reset()
-    scp.plan(_request(PAPER, 20.0, 12.0))
-    program = scp.problem._cache.param_prog
-    assert program is not None
-    scp.plan(_request(PAPER, 100.0, 14.0, time=0.1))
-    assert scp.problem._cache.param_prog is program  # re-solved with new values, not rebuilt
+def _recording(planner):
+    """Wrap ``planner.subproblem.solve``: returns the list it appends (values, solution) to."""
+    solves, solve = [], planner.subproblem.solve
+
+    def record(values):
+        solution = solve(values)
+        solves.append(({name: np.array(value) for name, value in values.items()}, solution))
+        return solution
+
+    planner.subproblem.solve = record
+    return solves
+
+
+def test_one_compiled_program_and_one_clarabel_solver_updated_in_place():
+    planner = ScpPlanner(gamma=ENV.gamma)
+    assert planner.subproblem.problem.is_dpp()
+    obstacle = place_obstacle(CircleObstacle(45.0, 0.0, 1.0), STRAIGHT)
+    planner.plan(_request(STRAIGHT, 10.0, 12.0, obstacles=(obstacle,)))
+    planner.plan(_request(PAPER, 100.0, 14.0, time=0.1))  # no obstacle: its planes are 0
+    assert planner.subproblem.solver_builds == 1
+    planner.reset()  # the guard's cold start: the solver stays
+    planner.plan(_request(PAPER, 20.0, 12.0, time=0.2))
+    assert planner.subproblem.solver_builds == 1
+    planner.forget_solver_memory()
+    planner.plan(_request(PAPER, 20.0, 12.0, time=0.3))
+    assert planner.subproblem.solver_builds == 2
+
+
+def test_the_updated_solver_solves_each_subproblem_as_a_fresh_cvxpy_solve():
+    """Subproblems with and without obstacle planes (exact zeros in the data), solved one
+    after the other by the one persistent solver, against CVXPY's whole chain and a new
+    Clarabel solver at tight tolerances, each from scratch."""
+    planner = ScpPlanner(gamma=ENV.gamma)
+    solves = _recording(planner)
+    obstacle = place_obstacle(CircleObstacle(45.0, 0.0, 1.0), STRAIGHT)
+    planner.plan(_request(STRAIGHT, 10.0, 12.0, obstacles=(obstacle,)))
+    planner.plan(_request(STRAIGHT, 11.2, 12.0, obstacles=(obstacle,), time=0.1))
+    planner.reset()
+    planner.plan(_request(PAPER, 100.0, 14.0, time=0.2))
+    assert len(solves) >= 5 and all(solution.solved for _, solution in solves)
+    assert any(np.any(values["gx"] != 0) for values, _ in solves)
+    assert any(np.all(values["gx"] == 0) for values, _ in solves)
+    sub = planner.subproblem
+    for values, solution in solves:
+        for name, value in values.items():
+            sub.parameters[name].value = value
+        sub.problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+        assert sub.problem.status == cp.OPTIMAL
+        controls = sub.problem.var_dict["u"].value
+        assert np.max(np.abs(solution.controls - controls)) <= 1e-3
+
+
+def test_program_data_is_cvxpys_apply_parameters():
+    """ProgramData's shortcut against CVXPY's own application of the parameter program, with
+    random values and with exact zeros (which must keep A's pattern)."""
+    sub = ScpPlanner(gamma=ENV.gamma).subproblem
+    program, data_map = sub._program, sub._data_map
+    rng = np.random.default_rng(3)
+    patterns = []
+    for scale in (1.0, 0.0):
+        by_id = {p.id: scale * rng.normal(size=p.shape) for p in sub.parameters.values()}
+        q, A, b = data_map.apply(by_id)
+        q_ref, _, A_ref, b_ref = program.apply_parameters(by_id)
+        np.testing.assert_allclose(q, q_ref, atol=1e-12)
+        np.testing.assert_allclose(A.toarray(), -A_ref.toarray(), atol=1e-12)
+        np.testing.assert_allclose(b, b_ref, atol=1e-12)
+        patterns.append((A.indptr.copy(), A.indices.copy(), A.nnz))
+    assert patterns[1][2] == patterns[0][2] > 0
+    assert all(np.array_equal(a, b) for a, b in zip(patterns[0][:2], patterns[1][:2], strict=True))
+
+
+def test_euler_jacobians_are_the_model_linearized():
+    """Against central differences of the Euler step of nearlimit.models.double_integrator,
+    and zero outside the entries the subproblem models."""
+    rng = np.random.default_rng(5)
+    controls = rng.normal(0.0, 3.0, size=(15, 2))
+    states = rollout(np.array([3.0, -2.0, 0.4, 12.0, 0.5, 0.1, 0.0]), controls, 0.2, ENV.gamma)
+    A, B, c = euler_jacobians(states, controls, 0.2, ENV.gamma)
+
+    def euler(x, u):
+        return x + 0.2 * double_integrator(x, u, ENV.gamma)
+
+    for k in range(15):
+        x, u = states[k], controls[k]
+        for j, e in enumerate(np.eye(7) * 1e-6):
+            np.testing.assert_allclose(
+                A[k][:, j], (euler(x + e, u) - euler(x - e, u)) / 2e-6, atol=1e-7
+            )
+        for j, e in enumerate(np.eye(2) * 1e-6):
+            np.testing.assert_allclose(
+                B[k][:, j], (euler(x, u + e) - euler(x, u - e)) / 2e-6, atol=1e-7
+            )
+        np.testing.assert_allclose(A[k] @ x + B[k] @ u + c[k], states[k + 1], atol=1e-9)
+    outside_A = np.ones((7, 7), bool) & ~np.eye(7, dtype=bool)
+    outside_A[tuple(np.array(STATE_JACOBIAN_ENTRIES).T)] = False
+    outside_B = np.ones((7, 2), bool)
+    outside_B[tuple(np.array(CONTROL_JACOBIAN_ENTRIES).T)] = False
+    assert np.all(A[:, outside_A] == 0) and np.all(B[:, outside_B] == 0)
 
 
 paths = st.one_of(
@@ -123,13 +221,38 @@ def test_failed_subproblem_falls_back_without_raising(monkeypatch):
     planner = ScpPlanner(gamma=ENV.gamma)
 
     def broken(*args, **kwargs):
-        raise cp.error.SolverError("injected")
+        raise Exception("injected")  # what Clarabel raises on data it cannot take
 
-    monkeypatch.setattr(planner.problem, "solve", broken)
+    monkeypatch.setattr(planner.subproblem, "_updated_solver", broken)
     plan = planner.plan(_request(PAPER, 20.0, 12.0))
     assert not plan.success and plan.fallback and "injected" in plan.message
     bad = replace(_request(PAPER, 20.0, 12.0), state=np.array([np.nan, 0, 0, 10.0, 0, 0]))
     assert not planner.plan(bad).success
+
+
+def test_a_solve_short_of_clarabels_tolerances_is_not_used():
+    """Two interior-point iterations cannot reach the tolerances: Clarabel stops at its
+    iteration limit, and that iterate is neither planned with nor linearized around."""
+    capped = ScpSettings(solver=ClarabelSettings(max_iterations=2))
+    planner = ScpPlanner(gamma=ENV.gamma, settings=capped)
+    plan = planner.plan(_request(PAPER, 20.0, 12.0))
+    assert not plan.success and plan.fallback and "MaxIterations" in plan.message
+
+
+def test_subproblem_values_are_checked():
+    planner = ScpPlanner(gamma=ENV.gamma)
+    solves = _recording(planner)
+    planner.plan(_request(PAPER, 20.0, 12.0))
+    values = dict(solves[0][0])
+    values["g0"] = np.full_like(values["g0"], np.nan)
+    solution = planner.subproblem.solve(values)
+    assert not solution.solved and "g0" in solution.status
+    del values["g0"]
+    with pytest.raises(ValueError, match="missing \\['g0'\\]"):
+        planner.subproblem.solve(values)
+    values["g0"] = np.zeros(3)
+    with pytest.raises(ValueError, match="g0: shape"):
+        planner.subproblem.solve(values)
 
 
 CURVE_AHEAD = ReferencePath.from_segments([Straight(25.0), Arc(20.0, np.pi)])
