@@ -48,8 +48,6 @@ from experiments.scenario import (
 from nearlimit.obstacles import CircleObstacle, SampledMotion
 from nearlimit.path import PathError, ReferencePath
 
-logger = logging.getLogger(__name__)
-
 _RUN = RunConfig()
 TIME_STEP = _RUN.replan_period  # s, the exported scenario's dt: the closed loop's replanning period
 VERTEX_SPACING = 0.25  # m, at most, between the exported lanelets' vertices
@@ -210,13 +208,14 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
     The file must hold exactly one planning problem. Its route is the CommonRoad route
     planner's shortest one that needs no lane change, from the lanelet of the initial
     position to a goal lanelet (or, without a goal position, the lanes that follow); the
-    reference path is that route's centre line from the initial position's closest point to
-    the goal position's (the route's end without one), smoothed as a scenario file's
-    ``points``. The initial state must lie within ``START_OFFSET_LIMIT`` m of the centre
-    line and ``START_HEADING_LIMIT`` rad of its direction (the run starts on the reference);
-    its velocity is the start speed. ``half_width`` is the smallest distance from the
-    trimmed centre line to either bound of the route's lanelets. ``duration`` is the latest
-    time a goal state allows. Obstacles are circles that cover their shapes
+    reference path is that route's centre line (its lanelets' centre vertices) from the
+    initial position's closest point to the goal position's (the route's end without one),
+    with a point every ``POINT_SPACING`` m on longer chords, through which an interpolating
+    cubic spline passes. The initial state must lie within ``START_OFFSET_LIMIT`` m of the
+    centre line and ``START_HEADING_LIMIT`` rad of its direction (the run starts on the
+    reference); its velocity is the start speed. ``half_width`` is the smallest distance from
+    those points to either bound of the route's lanelets, to the millimetre. ``duration`` is
+    the latest time a goal state allows. Obstacles are circles that cover their shapes
     (:func:`covering_circle`); a dynamic obstacle's trajectory becomes a
     :class:`~nearlimit.obstacles.SampledMotion`. Every problem is a ScenarioError naming
     the file and what is missing.
@@ -237,18 +236,7 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
     for field in ("position", "orientation", "velocity"):
         if getattr(start, field, None) is None:
             raise ScenarioError(f"{source}: the planning problem's initial state has no {field}")
-    centre, left, right = _route_lines(cr, problem, source)
-    s_start = _start_arc_length(centre, start, source)
-    s_end = _goal_arc_length(centre, problem, s_start, source)
-    trimmed = substring(centre, s_start, s_end)
-    points = np.asarray(shapely.segmentize(trimmed, POINT_SPACING).coords)
-    try:
-        reference = ReferencePath.from_points(points, smoothing=0.0)
-    except PathError as err:
-        raise ScenarioError(f"{source}: the route's centre line: {err}") from None
-    half_width = float(
-        min(shapely.distance(shapely.points(points), bound).min() for bound in (left, right))
-    )
+    reference, half_width = _reference(cr, problem, source)
     start_step = int(start.time_step)
     listed_obstacles = sorted(
         (*cr.static_obstacles, *cr.dynamic_obstacles), key=lambda o: o.obstacle_id
@@ -274,6 +262,22 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
             half_width=half_width,
         )
     )
+
+
+def _reference(cr, problem, source: str) -> tuple[ReferencePath, float]:
+    """The reference path along the route from the start to the goal, and the road's half
+    width there (m): the smallest distance from the centre line's points to either bound,
+    rounded to the millimetre (the bounds' chords cut an exported curve's offset by less)."""
+    centre, left, right = _route_lines(cr, problem, source)
+    s_start = _start_arc_length(centre, problem.initial_state, source)
+    s_end = _goal_arc_length(centre, problem, s_start, source)
+    points = np.asarray(shapely.segmentize(substring(centre, s_start, s_end), POINT_SPACING).coords)
+    try:
+        reference = ReferencePath.from_points(points, smoothing=0.0)
+    except PathError as err:
+        raise ScenarioError(f"{source}: the route's centre line: {err}") from None
+    nearest = min(shapely.distance(shapely.points(points), bound).min() for bound in (left, right))
+    return reference, round(float(nearest), 3)
 
 
 def _read(path: Path):

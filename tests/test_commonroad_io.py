@@ -243,8 +243,7 @@ def test_export_then_import_gives_the_same_scenario(exported, name):
     back = load_scenario(path)  # the .xml path goes to the CommonRoad reader
     assert back.name == scenario.name  # the file's stem
     assert (back.mu, back.start_speed, back.duration) == (1.0, scenario.start_speed, 120.0)
-    assert back.half_width == pytest.approx(scenario.half_width, abs=1e-3)
-    assert back.half_width <= scenario.half_width + 1e-9  # never wider than the road
+    assert back.half_width == scenario.half_width  # to the millimetre
     ours, theirs = scenario.path, back.path
     assert theirs.length == pytest.approx(ours.length, abs=1e-3)
     s = np.linspace(0.0, ours.length, 4000)
@@ -280,8 +279,8 @@ def test_a_handwritten_file_gives_its_route_width_start_goal_and_time():
     assert scenario.name == "handwritten_2020a" and scenario.mu == 1.0
     assert (scenario.start_speed, scenario.duration) == (8.0, pytest.approx(30.0))
     # Narrowest at the goal, 25 m into the last straight, whose bounds close from 3.75 m to 3.0 m
-    # over 50 m: 3.375 m across, measured square to the bound.
-    assert scenario.half_width == pytest.approx(3.375 / math.hypot(1.0, 0.75 / 50.0), abs=1e-3)
+    # over 50 m: 3.375 m across, measured square to the bound, to the millimetre.
+    assert scenario.half_width == round(3.375 / math.hypot(1.0, 0.75 / 50.0), 3)
     reference = scenario.path
     assert reference.position(0.0) == pytest.approx([5.0, 0.25], abs=1e-6)
     assert float(reference.heading_at(0.0)) == pytest.approx(0.0, abs=1e-6)
