@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from nearlimit.json_file import read_json, write_atomically
 
 SHIPPED_GGV_FILE = "ggv_bmw320i_mu1.json"
 _SPEED_STEP = 0.05  # m/s, grid on which the steady speed limit of a curvature is searched
@@ -162,30 +163,16 @@ class GGVDiagram:
             raise GGVError(f"{source}: {err}") from None
 
     def save(self, path: str | Path) -> None:
-        """Write the g-g-v file (JSON), atomically (:func:`write_atomically`)."""
-        write_atomically(Path(path), json.dumps(self.to_dict(), indent=1) + "\n")
+        """Write the g-g-v file (JSON), atomically."""
+        write_atomically(path, json.dumps(self.to_dict(), indent=1) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> GGVDiagram:
         """Read a g-g-v file (JSON)."""
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise GGVError(f"{path}: cannot read g-g-v file: {err}") from None
-        return cls.from_dict(data, source=str(path))
+        return cls.from_dict(read_json(path, "g-g-v file", GGVError), source=str(path))
 
 
 def shipped_ggv() -> GGVDiagram:
     """The default car's g-g-v diagram at mu = 1 (BMW 320i plant), shipped in limit/data."""
     resource = resources.files("limit") / "data" / SHIPPED_GGV_FILE
     return GGVDiagram.from_dict(json.loads(resource.read_text()), source=str(resource))
-
-
-def write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder renamed over it:
-    a reader (another sweep worker filling the same cache) sees the old file or the whole new
-    one, never half of it."""
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_text(text)
-    os.replace(temporary, path)

@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from limit.ggv import GGVDiagram, shipped_ggv, write_atomically
+from limit.ggv import GGVDiagram, shipped_ggv
+from nearlimit.json_file import write_atomically
 from nearlimit.path import ReferencePath
 from nearlimit.qss import SpeedProfile, limits_profile
 

@@ -63,6 +63,7 @@ from limit.offline_guess import (
     swerved,
 )
 from nearlimit.car import CarGeometry
+from nearlimit.json_file import write_atomically
 from nearlimit.obstacles import CircleObstacle, footprint_clearance
 from nearlimit.path import ReferencePath
 from nearlimit.plan_check import PlanCheck, check_plan
@@ -710,5 +711,5 @@ def offline_lap(
     lap = compute_offline_lap(path, mu, start_speed, half_width, obstacles, car, ggv)
     if cache:
         file.parent.mkdir(parents=True, exist_ok=True)
-        file.write_text(json.dumps(_to_json(lap)))
+        write_atomically(file, json.dumps(_to_json(lap)))
     return lap

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from nearlimit.json_file import read_json, write_atomically
+
 MARGIN_NAMES = ("ellipse", "polygon_1", "polygon_2", "a_min", "a_max")
 
 
@@ -145,18 +147,13 @@ class AccelerationEnvelope:
             raise EnvelopeError(f"{source}: {err}") from None
 
     def save(self, path: str | Path) -> None:
-        """Write the envelope file (JSON)."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        """Write the envelope file (JSON), atomically."""
+        write_atomically(path, json.dumps(self.to_dict(), indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> AccelerationEnvelope:
         """Read an envelope file (JSON)."""
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise EnvelopeError(f"{path}: cannot read envelope file: {err}") from None
-        return cls.from_dict(data, source=str(path))
+        return cls.from_dict(read_json(path, "envelope file", EnvelopeError), source=str(path))
 
 
 def _horner(coeffs_lowest_first: tuple[float, ...], x):
