@@ -133,19 +133,25 @@ class ConvexSubproblem:
         self.solver_builds = 0  # Clarabel solvers built so far (one, then updated in place)
 
     def _model(self, weights: MpcWeights, rho: float, slots: int):
+        """The CVXPY problem and its control variable. One variable per state component
+        (K+1 stages each, x_0 included), so that every squared state term but the tracking
+        one is a multiple of a whole variable's sum of squares, which CVXPY keeps as a
+        quadratic form on the variable itself (a term on a slice or an affine expression gets
+        an auxiliary copy: 15 variables and 15 equality rows)."""
         K, p = self.steps, self.parameters
-        x = cp.Variable((K + 1, 7), name="x")
+        x = {row: cp.Variable(K + 1, name=f"x_{row.name}") for row in DI}
         u = cp.Variable((K, 2), name="u")
         o = cp.Variable(K, name="o_tol")  # obstacle slack
         r = cp.Variable(K, name="r_tol")  # road-corridor slack (nearlimit.corridor)
-        now, nxt = x[:-1], x[1:]
-        step = {row: now[:, row] + p["offset"][:, row] for row in DI}
+        step = {row: x[row][:-1] + p["offset"][:, row] for row in DI}
         for e, (row, col) in enumerate(STATE_JACOBIAN_ENTRIES):
-            step[row] = step[row] + cp.multiply(p["jacobian"][:, e], now[:, col])
+            step[row] = step[row] + cp.multiply(p["jacobian"][:, e], x[col][:-1])
         for e, (row, col) in enumerate(CONTROL_JACOBIAN_ENTRIES):
             step[row] = step[row] + cp.multiply(p["control_gain"][:, e], u[:, col])
-        constraints = [x[0] == p["x0"]] + [nxt[:, row] == step[row] for row in DI]
-        constraints += [cp.norm(cp.multiply(p["inv_axes"], u), 2, axis=1) <= 1]  # ellipse
+        constraints = [x[row][0] == p["x0"][row] for row in DI]
+        constraints += [x[row][1:] == step[row] for row in DI]
+        # the friction ellipse |(u_x / alpha, u_y / beta)| <= 1 as a cone with a constant bound
+        constraints += [cp.SOC(np.ones(K), cp.multiply(p["inv_axes"], u), axis=1)]
         constraints += [
             u @ p["poly_a"].T <= np.ones((K, 1)) @ cp.reshape(p["poly_b"], (1, 2), order="C"),
             u[:, 0] >= p["a_min"],
@@ -153,23 +159,27 @@ class ConvexSubproblem:
             o >= 0,
             r >= 0,
         ]
-        X, Y, sigma = nxt[:, DI.X], nxt[:, DI.Y], nxt[:, DI.S]
+        X, Y, sigma, vx = x[DI.X][1:], x[DI.Y][1:], x[DI.S][1:], x[DI.VX][1:]
         for j in range(slots):
             plane = p["g0"][:, j] + cp.multiply(p["gx"][:, j], X) + cp.multiply(p["gy"][:, j], Y)
             constraints.append(o >= plane)
         across = cp.multiply(p["road_nx"], X) + cp.multiply(p["road_ny"], Y)
         constraints += [across <= p["road_hi"] + r, across >= p["road_lo"] - r]
         w = weights
+        # w_v |v_max - v_x|^2 over stages 1..K, expanded; v_x at stage 0 is fixed (a constant)
+        speed = w.speed * (cp.sum_squares(x[DI.VX]) - 2 * (p["v_max"] @ vx))
+        proximal = sum(
+            rho * cp.sum_squares(x[row]) - 2 * rho * (p["x_bar"][:, row] @ x[row]) for row in DI
+        )
         cost = (
-            w.speed * cp.sum_squares(p["v_max"] - nxt[:, DI.VX])
+            speed
             + w.x * cp.sum_squares(X - p["ax"] - cp.multiply(p["bx"], sigma))
             + w.y * cp.sum_squares(Y - p["ay"] - cp.multiply(p["by"], sigma))
             + w.obstacle * cp.sum_squares(o)
             + w.road * cp.sum_squares(r)
             + (w.control + rho) * cp.sum_squares(u)
             - 2 * rho * cp.sum(cp.multiply(p["u_bar"], u))
-            + rho * cp.sum_squares(x)
-            - 2 * rho * cp.sum(cp.multiply(p["x_bar"], x))
+            + proximal
         )
         return cp.Problem(cp.Minimize(cost), constraints), u
 

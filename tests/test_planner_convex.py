@@ -120,6 +120,22 @@ def test_program_data_is_cvxpys_apply_parameters():
     assert all(np.array_equal(a, b) for a, b in zip(patterns[0][:2], patterns[1][:2], strict=True))
 
 
+@settings(max_examples=20)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    speed=st.floats(0.0, 40.0),
+    heading=st.floats(-np.pi, np.pi),
+)
+def test_rollout_is_the_step_by_step_euler_recursion(seed, speed, heading):
+    rng = np.random.default_rng(seed)
+    controls = rng.normal(0.0, 5.0, size=(15, 2))
+    x0 = np.array([*rng.normal(0.0, 100.0, 2), heading, speed, *rng.normal(0.0, 1.0, 2), 0.0])
+    expected = [x0]
+    for u in controls:
+        expected.append(expected[-1] + 0.2 * double_integrator(expected[-1], u, ENV.gamma))
+    np.testing.assert_array_equal(rollout(x0, controls, 0.2, ENV.gamma), np.array(expected))
+
+
 def test_euler_jacobians_are_the_model_linearized():
     """Against central differences of the Euler step of nearlimit.models.double_integrator,
     and zero outside the entries the subproblem models."""
