@@ -255,9 +255,9 @@ class ReferencePath:
     def max_abs_curvature(self, s_start: float, s_end: float) -> float:
         """max |curvature| over [s_start, s_end] (samples inside plus both ends), 1/m."""
         lo, hi = sorted((float(s_start), float(s_end)))
-        inside = (self.s >= lo) & (self.s <= hi)
+        first, last = np.searchsorted(self.s, lo, side="left"), np.searchsorted(self.s, hi, "right")
         ends = np.abs(self.curvature_at(np.array([lo, hi])))
-        return float(max(np.max(np.abs(self.curvature[inside]), initial=0.0), ends.max()))
+        return float(max(np.max(np.abs(self.curvature[first:last]), initial=0.0), ends.max()))
 
     def project(self, xy, s_hint=None, window: float = 25.0) -> tuple[np.ndarray, np.ndarray]:
         """Closest point of the path to each query point.
