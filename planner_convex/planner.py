@@ -139,12 +139,13 @@ class ScpPlanner:
         rows, cols = np.array(STATE_JACOBIAN_ENTRIES).T
         control_rows, control_cols = np.array(CONTROL_JACOBIAN_ENTRIES).T
         return {
-            "jacobian": A[:, rows, cols],
+            "first": A[0] @ states[0] + c[0],
+            "jacobian": A[1:, rows, cols],
             "control_gain": B[:, control_rows, control_cols],
-            "offset": c,
+            "offset": c[1:],
             "ax": ax, "bx": bx, "ay": ay, "by": by,
             "g0": g0, "gx": gx, "gy": gy,
-            "x_bar": states, "u_bar": controls,
+            "x_bar": states[1:], "u_bar": controls,
             "road_nx": normals[:, 0], "road_ny": normals[:, 1],
             "road_lo": lower, "road_hi": upper,
         }  # fmt: skip
@@ -207,7 +208,6 @@ class ScpPlanner:
         env = request.envelope
         x0 = np.concatenate([request.state, [0.0]])
         fixed = {
-            "x0": x0,
             "inv_axes": np.tile([1.0 / env.alpha, 1.0 / env.beta], (self.steps, 1)),
             "poly_a": env.polygon_matrix,
             "poly_b": env.polygon_rhs,

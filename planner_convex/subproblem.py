@@ -7,10 +7,11 @@ x_{k+1} = A_k x_k + B_k u_k + c_k, entry by entry where A_k - I and B_k can be n
 second-order cone per stage), the polygon, a_min <= u_x <= a_max, the obstacle parabolas'
 tangent planes (slack o per stage, per slot), the road corridor (slack r per stage), and the
 cost of eq. (13) with the reference linearized per stage, p(sigma) ~ a + b sigma, plus the
-proximal term rho (|x - x_bar|^2 + |u - u_bar|^2). That term is written expanded,
-rho |x|^2 - 2 rho x_bar . x (+ a constant the argmin ignores), so that CVXPY puts the
-quadratic form on the variables themselves instead of on auxiliary copies of them; the
-objective's quadratic part then holds no parameter, and the matrix P is built once.
+proximal term rho (|x - x_bar|^2 + |u - u_bar|^2). That term and the speed term are written
+expanded, e.g. rho |x|^2 - 2 rho x_bar . x (+ a constant the argmin ignores), so that CVXPY
+puts the quadratic form on the variables themselves instead of on auxiliary copies of them
+(:meth:`ConvexSubproblem._model`); the objective's quadratic part then holds no parameter,
+and the matrix P is built once.
 
 Compiled once: ``problem.get_problem_data(cp.CLARABEL)`` gives the parameter program (the
 ParamConeProg of CVXPY's chain), whose A, b, q are affine in the parameter vector. Every
@@ -81,26 +82,29 @@ class SubproblemSolution:
 def parameter_shapes(steps: int, obstacle_slots: int) -> dict[str, tuple[int, ...]]:
     """Name -> shape of every parameter of the subproblem with K = ``steps`` stages.
 
-    x0 (7,): the first state; jacobian (K, len(STATE_JACOBIAN_ENTRIES)): A_k's entries there;
-    control_gain (K, len(CONTROL_JACOBIAN_ENTRIES)): B_k's; offset (K, 7): c_k; ax, bx, ay,
-    by (K,): the reference lines; v_max (K,) m/s; inv_axes (K, 2): 1 / (alpha, beta);
-    poly_a (2, 2), poly_b (2,): the polygon; a_min, a_max (): m/s^2; g0, gx, gy (K, slots):
-    the parabolas' tangent planes; x_bar (K+1, 7), u_bar (K, 2): the linearization point;
-    road_nx, road_ny, road_lo, road_hi (K,): the corridor (:func:`nearlimit.corridor.road_corridor`).
+    first (7,): A_0 x_0 + c_0, the part of x_1 the controls do not move; jacobian
+    (K - 1, len(STATE_JACOBIAN_ENTRIES)): A_k's entries there, k = 1..K-1; control_gain
+    (K, len(CONTROL_JACOBIAN_ENTRIES)): B_k's, k = 0..K-1; offset (K - 1, 7): c_k, k = 1..K-1;
+    ax, bx, ay, by (K,): the reference lines; v_max (K,) m/s; inv_axes (K, 2): 1 / (alpha,
+    beta); poly_a (2, 2), poly_b (2,): the polygon; a_min, a_max (): m/s^2; g0, gx, gy
+    (K, slots): the parabolas' tangent planes; x_bar (K, 7) (states 1..K), u_bar (K, 2): the
+    linearization point; road_nx, road_ny, road_lo, road_hi (K,): the corridor
+    (:func:`nearlimit.corridor.road_corridor`). Per-stage rows are stages 1..K for states
+    and 0..K-1 for controls.
     """
     K, slots = steps, obstacle_slots
     return {
-        "x0": (7,),
-        "jacobian": (K, len(STATE_JACOBIAN_ENTRIES)),
+        "first": (7,),
+        "jacobian": (K - 1, len(STATE_JACOBIAN_ENTRIES)),
         "control_gain": (K, len(CONTROL_JACOBIAN_ENTRIES)),
-        "offset": (K, 7),
+        "offset": (K - 1, 7),
         "ax": (K,), "bx": (K,), "ay": (K,), "by": (K,),
         "v_max": (K,),
         "inv_axes": (K, 2),
         "poly_a": (2, 2), "poly_b": (2,),
         "a_min": (), "a_max": (),
         "g0": (K, slots), "gx": (K, slots), "gy": (K, slots),
-        "x_bar": (K + 1, 7), "u_bar": (K, 2),
+        "x_bar": (K, 7), "u_bar": (K, 2),
         "road_nx": (K,), "road_ny": (K,), "road_lo": (K,), "road_hi": (K,),
     }  # fmt: skip
 
@@ -133,22 +137,27 @@ class ConvexSubproblem:
         self.solver_builds = 0  # Clarabel solvers built so far (one, then updated in place)
 
     def _model(self, weights: MpcWeights, rho: float, slots: int):
-        """The CVXPY problem and its control variable. One variable per state component
-        (K+1 stages each, x_0 included), so that every squared state term but the tracking
-        one is a multiple of a whole variable's sum of squares, which CVXPY keeps as a
-        quadratic form on the variable itself (a term on a slice or an affine expression gets
-        an auxiliary copy: 15 variables and 15 equality rows)."""
+        """The CVXPY problem and its control variable. The states are variables for stages
+        1..K only (x_0 is data), one variable per state component, so that every squared
+        state term but the tracking one is a multiple of a whole variable's sum of squares,
+        which CVXPY keeps as a quadratic form on the variable itself (a term on a slice or on
+        an affine expression gets an auxiliary copy: K more variables and equality rows).
+        The slacks carry no o >= 0, r >= 0 rows: a negative slack would only tighten its
+        constraints and raise its cost, so the optimum never takes one."""
         K, p = self.steps, self.parameters
-        x = {row: cp.Variable(K + 1, name=f"x_{row.name}") for row in DI}
+        x = {row: cp.Variable(K, name=f"x_{row.name}") for row in DI}
         u = cp.Variable((K, 2), name="u")
         o = cp.Variable(K, name="o_tol")  # obstacle slack
         r = cp.Variable(K, name="r_tol")  # road-corridor slack (nearlimit.corridor)
-        step = {row: x[row][:-1] + p["offset"][:, row] for row in DI}
+        step = {row: x[row][:-1] + p["offset"][:, row] for row in DI}  # x_{k+1}, k = 1..K-1
         for e, (row, col) in enumerate(STATE_JACOBIAN_ENTRIES):
             step[row] = step[row] + cp.multiply(p["jacobian"][:, e], x[col][:-1])
+        first = {row: p["first"][row] for row in DI}  # x_1
         for e, (row, col) in enumerate(CONTROL_JACOBIAN_ENTRIES):
-            step[row] = step[row] + cp.multiply(p["control_gain"][:, e], u[:, col])
-        constraints = [x[row][0] == p["x0"][row] for row in DI]
+            gain = p["control_gain"][:, e]
+            first[row] = first[row] + gain[0] * u[0, col]
+            step[row] = step[row] + cp.multiply(gain[1:], u[1:, col])
+        constraints = [x[row][0] == first[row] for row in DI]
         constraints += [x[row][1:] == step[row] for row in DI]
         # the friction ellipse |(u_x / alpha, u_y / beta)| <= 1 as a cone with a constant bound
         constraints += [cp.SOC(np.ones(K), cp.multiply(p["inv_axes"], u), axis=1)]
@@ -156,23 +165,19 @@ class ConvexSubproblem:
             u @ p["poly_a"].T <= np.ones((K, 1)) @ cp.reshape(p["poly_b"], (1, 2), order="C"),
             u[:, 0] >= p["a_min"],
             u[:, 0] <= p["a_max"],
-            o >= 0,
-            r >= 0,
         ]
-        X, Y, sigma, vx = x[DI.X][1:], x[DI.Y][1:], x[DI.S][1:], x[DI.VX][1:]
+        X, Y, sigma = x[DI.X], x[DI.Y], x[DI.S]
         for j in range(slots):
             plane = p["g0"][:, j] + cp.multiply(p["gx"][:, j], X) + cp.multiply(p["gy"][:, j], Y)
             constraints.append(o >= plane)
         across = cp.multiply(p["road_nx"], X) + cp.multiply(p["road_ny"], Y)
         constraints += [across <= p["road_hi"] + r, across >= p["road_lo"] - r]
         w = weights
-        # w_v |v_max - v_x|^2 over stages 1..K, expanded; v_x at stage 0 is fixed (a constant)
-        speed = w.speed * (cp.sum_squares(x[DI.VX]) - 2 * (p["v_max"] @ vx))
         proximal = sum(
             rho * cp.sum_squares(x[row]) - 2 * rho * (p["x_bar"][:, row] @ x[row]) for row in DI
         )
         cost = (
-            speed
+            w.speed * (cp.sum_squares(x[DI.VX]) - 2 * (p["v_max"] @ x[DI.VX]))  # |v_max - v_x|^2
             + w.x * cp.sum_squares(X - p["ax"] - cp.multiply(p["bx"], sigma))
             + w.y * cp.sum_squares(Y - p["ay"] - cp.multiply(p["by"], sigma))
             + w.obstacle * cp.sum_squares(o)
@@ -216,10 +221,12 @@ class ConvexSubproblem:
                 raise ValueError(
                     f"subproblem parameter {name}: shape {value.shape}, expected {parameter.shape}"
                 )
-            if not np.all(np.isfinite(value)):
-                return SubproblemSolution(False, f"parameter {name} is not finite", None, 0, 0.0)
             by_id[parameter.id] = value
-        q, A, b = self._data_map.apply(by_id)
+        vector = self._data_map.parameter_vector(by_id)
+        if not np.all(np.isfinite(vector)):
+            bad = [name for name in self.parameters if not np.all(np.isfinite(values[name]))]
+            return SubproblemSolution(False, f"parameters {bad} are not finite", None, 0, 0.0)
+        q, A, b = self._data_map.apply(vector)
         try:
             solution = self._updated_solver(q, A, b).solve()
         except Exception as err:  # Clarabel raises a bare Exception on data it cannot take
@@ -275,6 +282,8 @@ class ProgramData:
         self._variables = variables
 
     def parameter_vector(self, by_id: Mapping[int, np.ndarray]) -> np.ndarray:
+        """CVXPY's parameter vector (the values flattened column-major, then a 1) from
+        parameter values by parameter id."""
         program = self._program
         return canonInterface.get_parameter_vector(
             program.total_param_size,
@@ -283,10 +292,9 @@ class ProgramData:
             by_id.__getitem__,
         )
 
-    def apply(self, by_id: Mapping[int, np.ndarray]) -> tuple[np.ndarray, sp.csc_array, np.ndarray]:
+    def apply(self, vector: np.ndarray) -> tuple[np.ndarray, sp.csc_array, np.ndarray]:
         """(q (n,), A (m, n), b (m,)) for Clarabel's min x'Px/2 + q'x, A x + s = b, s in the
-        cones, from parameter values by parameter id."""
-        vector = self.parameter_vector(by_id)
+        cones, from a :meth:`parameter_vector`."""
         values = self._A_map @ vector
         indices, indptr, shape = self._A_pattern
         # the program holds A x + b in the cones; Clarabel wants A x + s = b: A is negated

@@ -95,10 +95,10 @@ def test_the_updated_solver_solves_each_subproblem_as_a_fresh_cvxpy_solve():
     for values, solution in solves:
         for name, value in values.items():
             sub.parameters[name].value = value
-        sub.problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+        sub.problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9)
         assert sub.problem.status == cp.OPTIMAL
         controls = sub.problem.var_dict["u"].value
-        assert np.max(np.abs(solution.controls - controls)) <= 1e-3
+        assert np.max(np.abs(solution.controls - controls)) <= 1e-4  # m/s^2
 
 
 def test_program_data_is_cvxpys_apply_parameters():
@@ -110,7 +110,7 @@ def test_program_data_is_cvxpys_apply_parameters():
     patterns = []
     for scale in (1.0, 0.0):
         by_id = {p.id: scale * rng.normal(size=p.shape) for p in sub.parameters.values()}
-        q, A, b = data_map.apply(by_id)
+        q, A, b = data_map.apply(data_map.parameter_vector(by_id))
         q_ref, _, A_ref, b_ref = program.apply_parameters(by_id)
         np.testing.assert_allclose(q, q_ref, atol=1e-12)
         np.testing.assert_allclose(A.toarray(), -A_ref.toarray(), atol=1e-12)
