@@ -15,6 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.interpolate import BSpline, PPoly, make_lsq_spline
+from scipy.linalg import cho_solve_banded, cholesky_banded
 
 _SPLINE_DEGREE = 3  # cubic, C2
 
@@ -95,10 +96,14 @@ def fit_spline_uniform(
     """:func:`fit_spline` of each column of ``values`` (n, m), sampled at n equally spaced
     sigma from ``start`` to ``end`` (m): m piecewise polynomials, the same fits.
 
-    The least-squares fit is linear in the samples, so on an equally spaced grid it is one
-    operator per (n, pieces), computed once (:func:`_uniform_fit_operator`, in the grid's unit
-    variable u = (sigma - start) / (end - start)) and applied as a matrix product; the
-    coefficient of (sigma - knot)^k is the unit one divided by (end - start)^k.
+    On an equally spaced grid everything but the samples is fixed per (n, pieces) and
+    computed once (:func:`_uniform_fit`, in the grid's unit variable u = (sigma - start) /
+    (end - start)): each sample's four B-splines, the banded Cholesky factor of the normal
+    equations B^T B c = B^T y, and the map from B-spline coefficients to piece coefficients.
+    A fit is then B^T y (sums in a fixed order), two banded triangular solves and one small
+    product; the coefficient of (sigma - knot)^k is the unit one divided by (end - start)^k.
+    Nothing goes through a multithreaded BLAS product, so the fit is the same to the bit in a
+    sweep worker limited to one thread and in a process with several.
     """
     values = np.asarray(values, dtype=float)
     if values.ndim != 2 or values.shape[0] < pieces + _SPLINE_DEGREE:
@@ -106,13 +111,21 @@ def fit_spline_uniform(
             f"a {pieces}-piece cubic spline needs (n, m) values with n >= {pieces + _SPLINE_DEGREE}"
             f" samples, got shape {values.shape}"
         )
+    fit = _uniform_fit(values.shape[0], pieces)
+    columns = values.shape[1]
+    basis_count = pieces + _SPLINE_DEGREE
+    # B^T y of every column in one sum: column c's sums land at c * basis_count + basis index.
+    slots = (fit.basis_index[None, :] + basis_count * np.arange(columns)[:, None]).ravel()
+    products = fit.weights.ravel()[None, :] * np.repeat(values.T, _SPLINE_DEGREE + 1, axis=1)
+    rhs = np.bincount(slots, products.ravel(), basis_count * columns).reshape(columns, -1).T
+    bspline = cho_solve_banded((fit.normal_factor, False), rhs, check_finite=False)
+    windows = bspline[np.arange(pieces)[:, None] + np.arange(_SPLINE_DEGREE + 1)]
+    unit_coeffs = np.einsum("jkr,jrm->jkm", fit.piece_maps, windows)  # (pieces, 4, m)
     length = float(end - start)
-    unit_coeffs = _uniform_fit_operator(values.shape[0], pieces) @ values  # (pieces * 4, m)
     scale = length ** -np.arange(_SPLINE_DEGREE + 1)
     knots = start + length * np.linspace(0.0, 1.0, pieces + 1)
     return tuple(
-        PiecewisePolynomial(knots, unit_coeffs[:, column].reshape(pieces, -1) * scale)
-        for column in range(values.shape[1])
+        PiecewisePolynomial(knots, unit_coeffs[:, :, column] * scale) for column in range(columns)
     )
 
 
@@ -129,24 +142,41 @@ def _piecewise(pp: PPoly) -> PiecewisePolynomial:
     return PiecewisePolynomial(np.concatenate([pp.x[keep], [pp.x[keep[-1] + 1]]]), coeffs)
 
 
-@lru_cache(maxsize=256)
-def _uniform_fit_operator(samples: int, pieces: int) -> np.ndarray:
-    """(pieces * 4, samples): equally spaced samples on [0, 1] to the least-squares cubic
-    spline's piece coefficients (piece-major, lowest order first) in u on [0, 1].
+@dataclass(frozen=True)
+class _UniformFit:
+    """What a least-squares cubic spline on n equally spaced samples of [0, 1] needs besides
+    the samples (:func:`fit_spline_uniform`)."""
 
-    The pseudo-inverse of the B-spline design matrix gives the B-spline coefficients; each
-    B-spline basis function converted to pieces (``PPoly.from_spline``) gives their map to
-    the piece coefficients. Read-only: it is shared by every caller."""
-    u = np.linspace(0.0, 1.0, samples)
+    basis_index: np.ndarray  # (n * 4,) the B-splines each sample touches, four in a row
+    weights: np.ndarray  # (n, 4) their values at the sample
+    normal_factor: np.ndarray  # (4, pieces + 3) upper banded Cholesky factor of B^T B
+    piece_maps: np.ndarray  # (pieces, 4, 4) [j, k, r]: piece j's coefficient of u^k per unit
+    # coefficient of B-spline j + r (the only four B-splines non-zero on piece j)
+
+
+@lru_cache(maxsize=16)
+def _uniform_fit(samples: int, pieces: int) -> _UniformFit:
+    """The :class:`_UniformFit` of ``samples`` points and ``pieces`` pieces (computed once).
+    Each B-spline basis function converted to pieces (``PPoly.from_spline``) gives its share
+    of the piece coefficients."""
     knots = _clamped_knots(0.0, 1.0, pieces)
-    design = BSpline.design_matrix(u, knots, _SPLINE_DEGREE).toarray()
-    basis = np.eye(design.shape[1])
-    to_pieces = np.column_stack(
+    design = BSpline.design_matrix(np.linspace(0.0, 1.0, samples), knots, _SPLINE_DEGREE)
+    width = _SPLINE_DEGREE + 1  # non-zero B-splines per sample, consecutive
+    normal = (design.T @ design).toarray()
+    banded = np.zeros((width, normal.shape[0]))
+    for offset in range(width):  # upper form: banded[degree - offset, j] = normal[j - offset, j]
+        banded[_SPLINE_DEGREE - offset, offset:] = np.diagonal(normal, offset)
+    each_basis = np.stack(
         [
-            _piecewise(PPoly.from_spline(BSpline(knots, b, _SPLINE_DEGREE))).coeffs.ravel()
-            for b in basis
-        ]
+            _piecewise(PPoly.from_spline(BSpline(knots, b, _SPLINE_DEGREE))).coeffs
+            for b in np.eye(normal.shape[0])
+        ],
+        axis=-1,
+    )  # (pieces, 4, pieces + 3)
+    maps = np.stack([each_basis[j, :, j : j + width] for j in range(pieces)])
+    return _UniformFit(
+        design.indices.astype(np.intp),
+        design.data.reshape(samples, width),
+        cholesky_banded(banded),
+        maps,
     )
-    operator = to_pieces @ np.linalg.pinv(design)
-    operator.flags.writeable = False
-    return operator
