@@ -22,7 +22,7 @@ from importlib import resources
 from pathlib import Path
 
 from experiments.random_scenario import RandomScenarioError, random_scenario, scenario_toml
-from experiments.scenario import BUILTIN, ScenarioError, parse_scenario
+from experiments.scenario import BUILTIN, Scenario, ScenarioError, parse_scenario
 from experiments.sweep_file import RANDOM_KINDS, Sweep, SweepError
 from experiments.sweep_worker import CellKey, CellTask, run_cell
 from nearlimit import __version__
@@ -62,13 +62,13 @@ def _scenario_text(spec: str, folder: Path) -> tuple[str, str, str]:
         ) from None
 
 
-def _own_mu(text: str, source: str, default_name: str) -> float:
-    """The scenario's own friction, validating the whole scenario (ScenarioError if bad)."""
+def _parsed(text: str, source: str, default_name: str) -> Scenario:
+    """The scenario of a scenario file's text, validated whole (ScenarioError if bad)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{source}: not valid TOML: {err}") from None
-    return parse_scenario(data, source, default_name).mu
+    return parse_scenario(data, source, default_name)
 
 
 def _envelope(name: str, sweep: Sweep) -> AccelerationEnvelope:
@@ -86,8 +86,8 @@ def cell_tasks(sweep: Sweep) -> list[CellTask]:
             text, source, default_name = _scenario_text(spec, sweep.folder)
         except RandomScenarioError as err:
             raise SweepError(f"{sweep.source}: scenarios: {spec}: {err}") from None
-        own = _own_mu(text, source, default_name)
-        for mu in sweep.mu or (own,):
+        scenario = _parsed(text, source, default_name)
+        for mu in sweep.mu or (scenario.mu,):
             for setup in sweep.setups:
                 for planner in sweep.planners:
                     key = CellKey(spec, mu, planner, setup.name)
@@ -100,6 +100,7 @@ def cell_tasks(sweep: Sweep) -> list[CellTask]:
                         envelopes[setup.name],
                         setup.time_limit,
                         sweep.timeout,
+                        scenario.path.length,
                     )
                     tasks.append(task)
     return tasks
@@ -175,9 +176,19 @@ def run_sweep(
         for row in latest_rows(read_rows(table_path))
         if not (retry_errors and row["status"] == "error")
     }
-    todo = [task for task in tasks if task.key not in done]
+    todo = sorted(
+        (task for task in tasks if task.key not in done), key=lambda task: -task.path_length_m
+    )
+    # The longest paths first: the last cells to finish are short ones, so the workers end
+    # together (a long cell started last would run alone while the others stand idle).
     futures = {
-        client.submit(cell_runner, task, pure=False, key=f"nearlimit-cell-{i}-{os.getpid()}"): task
+        client.submit(
+            cell_runner,
+            task,
+            pure=False,
+            key=f"nearlimit-cell-{i}-{os.getpid()}",
+            priority=round(task.path_length_m),
+        ): task
         for i, task in enumerate(todo)
     }
     failed = 0

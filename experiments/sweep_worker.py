@@ -56,6 +56,7 @@ class CellTask:
     envelope: AccelerationEnvelope
     time_limit: float | None  # s, simulated; None: the scenario's duration, else 120
     timeout: float  # s, wall time the cell may take
+    path_length_m: float  # m, the scenario's path: the longest cells are sent first
 
 
 class CellTimeoutError(RuntimeError):

@@ -249,3 +249,26 @@ def test_setup_tables_are_the_flags_of_nearlimit_run(tmp_path):
     twice = text.replace('"bare"', '"ours"')
     with pytest.raises(SweepError, match="each needs its own name"):
         load_sweep(_write(tmp_path, "twice.toml", twice))
+
+
+def test_the_longest_cells_are_sent_first(tmp_path):
+    """The cells leave in order of path length, longest first (so the workers end together),
+    whatever the sweep file's order: one worker thread runs them in the order they arrive."""
+    from distributed import Client, LocalCluster
+
+    _write(tmp_path, "straight.toml", STRAIGHT)  # 60 m
+    _write(tmp_path, "bend.toml", BEND)  # 60 m + 31.4 m
+    text = 'scenarios = ["straight.toml", "bend.toml"]\nplanners = ["qss-tracker", "nlp"]\n'
+    tasks = cell_tasks(load_sweep(_write(tmp_path, "sweep.toml", text)))
+    assert [round(t.path_length_m, 1) for t in tasks] == [60.0, 60.0, 91.4, 91.4]
+
+    def runner(task):
+        return {**vars(task.key), "status": "ok"}
+
+    with (
+        LocalCluster(n_workers=1, threads_per_worker=1, processes=False) as cluster,
+        Client(cluster) as client,
+    ):
+        run_sweep(tasks, tmp_path / "out", client, progress=False, cell_runner=runner)
+    order = [row["scenario"] for row in read_rows(tmp_path / "out" / RESULTS)]
+    assert order == ["bend.toml", "bend.toml", "straight.toml", "straight.toml"]
