@@ -17,11 +17,24 @@ AVAILABLE = {
     "kinematic-converged": ("kinematic-bicycle", "converged"),
     "scp": ("double-integrator", "scp"),
     "qss-tracker": ("path", "qss"),
+    "reactive": ("frenet", "commonroad"),  # needs the [commonroad] extra (planner_reactive)
 }
+SCENARIO_PLANNERS = ("qss-tracker", "reactive")  # built from the scenario's path in
+# milliseconds, each run anew: no bare planner to reuse (make_bare_planner is for the MPCs)
+COMPARED = ("nlp", "scp", "kinematic", "qss-tracker")  # nearlimit compare's planners, and
+# reactive when the CommonRoad packages are installed (compared_planners)
+
+
+def compared_planners() -> list[str]:
+    """The planners ``nearlimit compare`` runs by default: :data:`COMPARED`, and ``reactive``
+    when the ``[commonroad]`` extra is installed."""
+    from planner_reactive.extra import missing_packages
+
+    return [*COMPARED, *(() if missing_packages() else ("reactive",))]
 
 
 class UnknownPlannerError(ValueError):
-    """A planner name the command line does not know."""
+    """A planner name the command line does not know, or one it cannot build here."""
 
 
 def make_planner(
@@ -35,7 +48,8 @@ def make_planner(
     safety_guard: bool = True,
     bare: Planner | None = None,
 ) -> Planner:
-    """A planner by its command-line name; ``qss-tracker`` needs the scenario (its path).
+    """A planner by its command-line name; ``qss-tracker`` and ``reactive`` need the scenario
+    (its path; reactive also its road's half width).
     ``stage_speed_bounds`` turns on the per-stage v_max of the MPC planners (pitfall 4);
     ``stall_escape`` wraps them in :class:`nearlimit.escape.StallEscape`; ``car`` is the car
     the planners see (the bicycle's geometry, the road corridor's inset, the guard's footprint;
@@ -43,21 +57,28 @@ def make_planner(
     :class:`nearlimit.guard.SafetyGuard` (needs the scenario: its path and half width).
     ``bare``: the MPC :func:`make_bare_planner` built before with the same name, envelope,
     horizon, stage speed bounds and car, wrapped here instead of building a new one (a sweep
-    reuses it from run to run: the closed loop resets it at the start of each)."""
+    reuses it from run to run: the closed loop resets it at the start of each).
+    ``reactive`` (:class:`planner_reactive.ReactivePlanner`) is wrapped in the safety guard as
+    the MPCs are, not in the stall escape (it samples afresh at every request: there is no warm
+    start to escape from); docs/design.md "The CommonRoad reactive planner"."""
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
-    if scenario is None and (name == "qss-tracker" or safety_guard):
+    if scenario is None and (name in SCENARIO_PLANNERS or safety_guard):
         raise UnknownPlannerError(
-            f"planner {name!r} needs the scenario: the qss-tracker follows its path, the safety "
-            "guard checks plans against its road (pass safety_guard=False for a bare planner)"
+            f"planner {name!r} needs the scenario: the qss-tracker and the reactive planner "
+            "follow its path, the safety guard checks plans against its road (pass "
+            "safety_guard=False for a bare MPC)"
         )
     car = car or car_geometry(VehicleParams())
     if name == "qss-tracker":
         from planner_qss import QssTracker
 
         return QssTracker(scenario.path, envelope.scaled(scenario.mu), name=name)
-    planner = bare or make_bare_planner(name, envelope, horizon, stage_speed_bounds, car)
-    if stall_escape:
+    if name == "reactive":
+        planner = _reactive_planner(scenario, car)
+    else:
+        planner = bare or make_bare_planner(name, envelope, horizon, stage_speed_bounds, car)
+    if stall_escape and name != "reactive":
         from nearlimit.escape import StallEscape
 
         planner = StallEscape(planner)
@@ -66,6 +87,19 @@ def make_planner(
 
         planner = SafetyGuard(planner, scenario.path, scenario.half_width, car)
     return planner
+
+
+def _reactive_planner(scenario, car: CarGeometry) -> Planner:
+    """The CommonRoad reactive planner on the scenario's path and road, for ``car`` and the
+    plant's steering rate; :class:`UnknownPlannerError` naming what to install without the
+    ``[commonroad]`` extra."""
+    from planner_reactive import CommonRoadMissingError, ReactivePlanner, ReactiveSettings
+
+    settings = ReactiveSettings(max_steer_rate=VehicleParams().max_steer_rate)
+    try:
+        return ReactivePlanner(scenario.path, scenario.half_width, car, settings, name="reactive")
+    except CommonRoadMissingError as err:
+        raise UnknownPlannerError(f"planner 'reactive': {err}") from None
 
 
 def make_bare_planner(
@@ -78,6 +112,10 @@ def make_bare_planner(
     """The MPC behind an MPC planner's name (not ``qss-tracker``), unwrapped: the solver built
     once (the CasADi build, the CVXPY compile). It depends on the envelope only through its
     gamma (each request carries the envelope scaled to its mu), not on the scenario."""
+    if name in SCENARIO_PLANNERS:
+        raise UnknownPlannerError(
+            f"planner {name!r} is built from the scenario (make_planner): it has no bare MPC"
+        )
     if name == "scp":
         from planner_convex import ScpPlanner, ScpSettings
 

@@ -25,6 +25,7 @@ ALLOWED = {
     "planner_nlp": {"nearlimit", "numerics"},
     "planner_convex": {"nearlimit", "numerics"},
     "planner_qss": {"nearlimit", "numerics"},
+    "planner_reactive": {"nearlimit", "numerics"},
     "closed_loop": {"sim", "controllers", "nearlimit", "numerics"},
     "rerun_logging": {"closed_loop", "controllers", "sim", "nearlimit", "numerics"},
     "experiments": "everything",
