@@ -36,7 +36,6 @@ from commonroad.scenario.scenario import Scenario as CommonRoadScenario
 from commonroad.scenario.state import CustomState, ExtendedPMState, InitialState
 from commonroad.scenario.trajectory import Trajectory
 from commonroad_route_planner.route_planner import RoutePlanner
-from shapely.ops import substring
 
 from closed_loop.runner import RunConfig
 from experiments.scenario import (
@@ -50,11 +49,11 @@ from nearlimit.path import PathError, ReferencePath
 
 _RUN = RunConfig()
 TIME_STEP = _RUN.replan_period  # s, the exported scenario's dt: the closed loop's replanning period
-VERTEX_SPACING = 0.25  # m, at most, between the exported lanelets' vertices
 LANELET_LENGTH = 50.0  # m, at most, of each exported lanelet
-DECIMALS = 6  # decimal places of every number in the exported XML (1 micrometre)
+DECIMALS = 9  # decimal places of every number in the exported XML (a vertex's curvature needs them)
 DEFAULT_MU = 1.0  # road friction of an imported scenario (CommonRoad has none): --mu replaces it
-POINT_SPACING = 5.0  # m: an imported centre line gets points on its chords longer than this
+SAMPLE_SPACING = 0.05  # m, at most, between an imported path's samples (as nearlimit.path's)
+FOLD_TURN = np.radians(120.0)  # rad, a centre line turning more at one vertex folds back
 START_OFFSET_LIMIT = 0.5  # m, the imported start position at most this far from the centre line
 START_HEADING_LIMIT = 0.1  # rad, the imported start orientation at most this far from it
 
@@ -63,8 +62,8 @@ def export_commonroad(scenario: Scenario, path: str | Path) -> None:
     """Write ``scenario`` to ``path`` as a CommonRoad XML file (format 2020a).
 
     Lanelets: the reference path cut into equal pieces of at most ``LANELET_LENGTH`` m, each
-    a lanelet whose centre vertices (at most ``VERTEX_SPACING`` m apart) lie on the path and
-    whose left and right bounds are the path offset by ``half_width``; each is its
+    a lanelet whose centre vertices are the path's own samples (``ReferencePath.s``, every
+    0.05 m or less) and whose left and right bounds are the path offset by ``half_width``; each is its
     neighbour's predecessor or successor. Obstacles: a static circle is a StaticObstacle with
     a Circle shape; a moving one a DynamicObstacle with a Circle shape and its predicted
     trajectory (position, orientation and speed of the centre every ``TIME_STEP`` s) over the
@@ -122,20 +121,20 @@ def _wrapped(angle) -> np.ndarray:
 
 def _lanelets(path: ReferencePath, half_width: float) -> list[Lanelet]:
     pieces = math.ceil(path.length / LANELET_LENGTH)
-    ends = np.linspace(0.0, path.length, pieces + 1)
+    cuts = np.searchsorted(path.s, np.linspace(0.0, path.length, pieces + 1)[1:-1])
+    ends = [0, *dict.fromkeys(int(c) for c in cuts), len(path.s) - 1]
     lanelets = []
-    for i in range(pieces):
-        vertices = math.ceil((ends[i + 1] - ends[i]) / VERTEX_SPACING) + 1
-        s = np.linspace(ends[i], ends[i + 1], vertices)
+    for i, (first, last) in enumerate(itertools.pairwise(ends)):
+        s = path.s[first : last + 1]
         lanelet_id = i + 1
         lanelets.append(
             Lanelet(
                 left_vertices=path.offset_point(s, np.full_like(s, half_width)),
-                center_vertices=path.position(s),
+                center_vertices=path.xy[first : last + 1],
                 right_vertices=path.offset_point(s, np.full_like(s, -half_width)),
                 lanelet_id=lanelet_id,
                 predecessor=[lanelet_id - 1] if i > 0 else [],
-                successor=[lanelet_id + 1] if i < pieces - 1 else [],
+                successor=[lanelet_id + 1] if last < len(path.s) - 1 else [],
                 lanelet_type={LaneletType.UNKNOWN},
             )
         )
@@ -208,13 +207,12 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
     The file must hold exactly one planning problem. Its route is the CommonRoad route
     planner's shortest one that needs no lane change, from the lanelet of the initial
     position to a goal lanelet (or, without a goal position, the lanes that follow); the
-    reference path is that route's centre line (its lanelets' centre vertices) from the
-    initial position's closest point to the goal position's (the route's end without one),
-    with a point every ``POINT_SPACING`` m on longer chords, through which an interpolating
-    cubic spline passes. The initial state must lie within ``START_OFFSET_LIMIT`` m of the
+    reference path is that route's centre line (its lanelets' centre vertices, a polyline:
+    :func:`_polyline_path`) from the initial position's closest point to the goal position's
+    (the route's end without one). The initial state must lie within ``START_OFFSET_LIMIT`` m of the
     centre line and ``START_HEADING_LIMIT`` rad of its direction (the run starts on the
     reference); its velocity is the start speed. ``half_width`` is the smallest distance from
-    those points to either bound of the route's lanelets, to the millimetre. ``duration`` is
+    the path's samples to either bound of the route's lanelets, to the millimetre. ``duration`` is
     the latest time a goal state allows. Obstacles are circles that cover their shapes
     (:func:`covering_circle`); a dynamic obstacle's trajectory becomes a
     :class:`~nearlimit.obstacles.SampledMotion`. Every problem is a ScenarioError naming
@@ -266,18 +264,69 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
 
 def _reference(cr, problem, source: str) -> tuple[ReferencePath, float]:
     """The reference path along the route from the start to the goal, and the road's half
-    width there (m): the smallest distance from the centre line's points to either bound,
-    rounded to the millimetre (the bounds' chords cut an exported curve's offset by less)."""
+    width there (m): the smallest distance from the path's samples to either bound, to the
+    millimetre (an exported curve's bound chords come closer than its offset by micrometres)."""
     centre, left, right = _route_lines(cr, problem, source)
     s_start = _start_arc_length(centre, problem.initial_state, source)
     s_end = _goal_arc_length(centre, problem, s_start, source)
-    points = np.asarray(shapely.segmentize(substring(centre, s_start, s_end), POINT_SPACING).coords)
+    reference = _polyline_path(np.asarray(centre.coords), s_start, s_end, source)
+    points = shapely.points(reference.xy)
+    nearest = min(_nearest_distance(points, bound) for bound in (left, right))
+    return reference, round(nearest, 3)
+
+
+def _nearest_distance(points, line) -> float:
+    """The smallest distance from shapely ``points`` to a LineString, m (its segments in an
+    STR tree: shapely.distance on a long line is quadratic)."""
+    coords = np.asarray(line.coords)
+    segments = shapely.STRtree(shapely.linestrings(np.stack([coords[:-1], coords[1:]], axis=1)))
+    _, distance = segments.query_nearest(points, return_distance=True)
+    return float(distance.min())
+
+
+def _polyline_path(
+    vertices: np.ndarray, s_start: float, s_end: float, source: str
+) -> ReferencePath:
+    """The centre line (n, 2) m as a ReferencePath from arc length s_start to s_end (m): the
+    polyline itself (samples at its vertices and every ``SAMPLE_SPACING`` m along longer
+    chords), heading and curvature at each vertex those of the circle through it and its two
+    neighbours (exact on vertices drawn on arcs and straights; in between, linear in s)."""
+    chord = np.diff(vertices, axis=0)
+    keep = np.concatenate([[True], np.hypot(chord[:, 0], chord[:, 1]) > 1e-9])
+    vertices = vertices[keep]
+    if len(vertices) < 3:
+        raise ScenarioError(f"{source}: the route's centre line has fewer than 3 distinct vertices")
+    chord = np.diff(vertices, axis=0)
+    length = np.hypot(chord[:, 0], chord[:, 1])
+    direction = np.unwrap(np.arctan2(chord[:, 1], chord[:, 0]))
+    turn = np.diff(direction)
+    if np.any(np.abs(turn) > FOLD_TURN):
+        i = int(np.argmax(np.abs(turn) > FOLD_TURN)) + 1
+        raise ScenarioError(
+            f"{source}: the route's centre line folds back at ({vertices[i, 0]:.2f}, {vertices[i, 1]:.2f}), turning {np.degrees(abs(turn[i - 1])):.0f} deg"
+        )
+    span = np.hypot(*(vertices[2:] - vertices[:-2]).T)
+    inner_heading = direction[:-1] + turn / 2
+    inner_curvature = 2.0 * np.sin(turn) / span  # Menger: 1 / the circumradius, signed
+    heading = np.concatenate([[direction[0]], inner_heading, [direction[-1]]])
+    curvature = np.concatenate([[inner_curvature[0]], inner_curvature, [inner_curvature[-1]]])
+    s_vertex = np.concatenate([[0.0], np.cumsum(length)])
+    steps = np.maximum(np.ceil(length / SAMPLE_SPACING - 1e-6).astype(int), 1)
+    dense = np.concatenate(
+        [
+            np.linspace(a, b, n, endpoint=False)
+            for a, b, n in zip(s_vertex[:-1], s_vertex[1:], steps, strict=True)
+        ]
+    )
+    inside = dense[(dense > s_start + 1e-9) & (dense < s_end - 1e-9)]
+    s = np.concatenate([[s_start], inside, [s_end]])
+    xy = np.column_stack([np.interp(s, s_vertex, vertices[:, i]) for i in (0, 1)])
     try:
-        reference = ReferencePath.from_points(points, smoothing=0.0)
+        return ReferencePath(
+            s - s_start, xy, np.interp(s, s_vertex, heading), np.interp(s, s_vertex, curvature)
+        )
     except PathError as err:
         raise ScenarioError(f"{source}: the route's centre line: {err}") from None
-    nearest = min(shapely.distance(shapely.points(points), bound).min() for bound in (left, right))
-    return reference, round(float(nearest), 3)
 
 
 def _read(path: Path):

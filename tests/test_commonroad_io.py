@@ -145,7 +145,10 @@ def test_the_exported_lanelets_follow_the_path_with_the_half_width_as_bounds(exp
     assert s[0] == pytest.approx(0.0, abs=1e-5) and s[-1] == pytest.approx(
         reference.length, abs=1e-5
     )
-    assert np.diff(s).max() <= 0.25 + 1e-6  # every 0.25 m at most
+    # the vertices are the path's own samples
+    assert centre[np.r_[True, np.any(np.diff(centre, axis=0) != 0, axis=1)]] == pytest.approx(
+        reference.xy, abs=1e-9
+    )
     for side, bound in ((1.0, "left_vertices"), (-1.0, "right_vertices")):
         points = np.concatenate([getattr(lanelet, bound) for lanelet in lanelets])
         heading, away = reference.heading_at(s), points - reference.position(s)
@@ -245,13 +248,16 @@ def test_export_then_import_gives_the_same_scenario(exported, name):
     assert (back.mu, back.start_speed, back.duration) == (1.0, scenario.start_speed, 120.0)
     assert back.half_width == scenario.half_width  # to the millimetre
     ours, theirs = scenario.path, back.path
-    assert theirs.length == pytest.approx(ours.length, abs=1e-3)
-    s = np.linspace(0.0, ours.length, 4000)
-    s_back, lateral = theirs.project(ours.position(s), s_hint=s)
-    assert np.abs(lateral).max() < 1e-3
-    assert np.abs(s_back - s).max() < 2e-3
-    heading_error = np.remainder(theirs.heading_at(s_back) - ours.heading_at(s) + np.pi, 2 * np.pi)
-    assert np.abs(heading_error - np.pi).max() < 5e-3
+    # The same samples; arc length is summed along the chords (shorter than the arcs by
+    # micrometres); heading and curvature are the circle's through each sample and its
+    # neighbours: the same on arcs and straights, between the two where they meet.
+    assert theirs.xy == pytest.approx(ours.xy, abs=2e-9)
+    assert np.abs(theirs.s - ours.s).max() < 1e-4
+    turned = np.remainder(theirs.heading - ours.heading + np.pi, 2 * np.pi) - np.pi
+    assert np.abs(turned).max() < 2e-3
+    curvature_error = np.abs(theirs.curvature - ours.curvature)
+    assert np.count_nonzero(curvature_error > 1e-4) <= 2 * 7  # at the segments' joins only
+    assert curvature_error.max() <= np.abs(np.diff(ours.curvature)).max() + 1e-4
     assert len(back.obstacles) == len(scenario.obstacles)
     samples = np.arange(0.0, 123.0, DT)
     between = samples + DT / 2
@@ -288,19 +294,17 @@ def test_a_handwritten_file_gives_its_route_width_start_goal_and_time():
     chord = 2 * 49.75 * math.sin(math.radians(2.5))  # the arc drawn as nine 5 deg chords
     assert reference.length == pytest.approx(55.0 + 9 * chord + 25.0, abs=0.02)
     # The centre polyline (the midpoints of the bounds): the straight at y = 0.25, the arc's
-    # vertices at radius 49.75 m, the last straight. The spline through its points runs within
-    # the chords' sagitta of it (it bends out towards the arc the chords cut), and within
-    # 1 mm of the straight away from its join with the arc.
+    # vertices at radius 49.75 m, the last straight. The path is that polyline; its curvature
+    # the arc's between the arc's vertices (away from the ones where it meets the straights).
     arc = [math.radians(-90 + 5 * k) for k in range(10)]
     vertices = [(5.0, 0.25)] + [(60 + 49.75 * math.cos(a), 50 + 49.75 * math.sin(a)) for a in arc]
     polyline = shapely.LineString([*vertices, (112.8562, 32.4991)])
-    sagitta = chord**2 / (8 * 49.75)
-    assert shapely.distance(shapely.points(reference.xy), polyline).max() < sagitta + 5e-3
-    assert np.abs(reference.xy[reference.s < 45.0, 1] - 0.25).max() < 1e-3
-    on_arc = (reference.s > 58.0) & (reference.s < 91.0)
-    radius = np.hypot(reference.xy[on_arc, 0] - 60.0, reference.xy[on_arc, 1] - 50.0)
-    assert np.abs(radius - 49.75).max() < 0.01
-    assert reference.curvature[on_arc] == pytest.approx(1 / 49.75, rel=0.2)
+    assert shapely.distance(shapely.points(reference.xy), polyline).max() < 1e-4
+    assert np.abs(reference.xy[reference.s < 55.0, 1] - 0.25).max() < 1e-9
+    assert np.diff(reference.s).max() <= 0.05 + 1e-9
+    between = (reference.s > 55.0 + chord) & (reference.s < 55.0 + 8 * chord)
+    assert reference.curvature[between] == pytest.approx(1 / 49.75, rel=2e-3)
+    assert np.abs(reference.curvature[reference.s < 55.0 - 20.0]).max() < 1e-9
 
 
 @needs_commonroad
