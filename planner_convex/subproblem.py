@@ -54,14 +54,16 @@ class ClarabelSettings:
     equilibrate: bool = True  # Ruiz scaling, computed when the solver is built
     max_iterations: int = 50  # interior-point iterations
     direct_solve_method: str = "qdldl"  # Clarabel's sparse LDL^T
+    refine_on_failure: bool = True  # a solve short of the tolerances is repeated with refinement
 
-    def to_clarabel(self) -> clarabel.DefaultSettings:
+    def to_clarabel(self, refine: bool = False) -> clarabel.DefaultSettings:
+        """Clarabel's settings; ``refine`` turns iterative refinement on."""
         settings = clarabel.DefaultSettings()
         settings.verbose = False
         settings.presolve_enable = False  # Clarabel allows no data update after presolve
         settings.input_sparse_dropzeros = False  # the pattern must stay the program's
         settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = self.tolerance
-        settings.iterative_refinement_enable = self.iterative_refinement
+        settings.iterative_refinement_enable = self.iterative_refinement or refine
         settings.equilibrate_enable = self.equilibrate
         settings.max_iter = self.max_iterations
         settings.direct_solve_method = self.direct_solve_method
@@ -75,8 +77,9 @@ class SubproblemSolution:
     solved: bool  # Clarabel reached its full tolerances and the controls are finite
     status: str  # Clarabel's status, or why there was no solve
     controls: np.ndarray | None
-    iterations: int
+    iterations: int  # interior-point iterations, both solves' when it was refined
     solve_time_s: float  # inside Clarabel
+    refined: bool = False  # solved again with iterative refinement after falling short
 
 
 def parameter_shapes(steps: int, obstacle_slots: int) -> dict[str, tuple[int, ...]]:
@@ -228,10 +231,15 @@ class ConvexSubproblem:
             return SubproblemSolution(False, f"parameters {bad} are not finite", None, 0, 0.0)
         q, A, b = self._data_map.apply(vector)
         try:
-            solution = self._updated_solver(q, A, b).solve()
+            solver = self._updated_solver(q, A, b)
+            attempts = [solver.solve()]
+            settings = self.solver_settings
+            if str(attempts[0].status) != SOLVED and settings.refine_on_failure:
+                attempts.append(self._refined_solve(solver))
         except Exception as err:  # Clarabel raises a bare Exception on data it cannot take
             self._solver = None
             return SubproblemSolution(False, f"Clarabel error: {err}", None, 0, 0.0)
+        solution = attempts[-1]
         status = str(solution.status)
         controls = self._program.split_solution(np.array(solution.x), [self._u.id])[self._u.id]
         solved = status == SOLVED and bool(np.all(np.isfinite(controls)))
@@ -239,9 +247,20 @@ class ConvexSubproblem:
             solved,
             status,
             np.array(controls) if solved else None,
-            int(solution.iterations),
-            float(solution.solve_time),
+            sum(int(a.iterations) for a in attempts),
+            sum(float(a.solve_time) for a in attempts),
+            refined=len(attempts) > 1,
         )
+
+    def _refined_solve(self, solver: clarabel.DefaultSolver):
+        """The same data solved again with iterative refinement on each KKT solve (measured:
+        without it 1 of 1440 subproblems of the benchmark's requests ended AlmostSolved, and
+        with it always, each solve took 1.5x as long); the solver's settings are put back."""
+        solver.update(settings=self.solver_settings.to_clarabel(refine=True))
+        try:
+            return solver.solve()
+        finally:
+            solver.update(settings=self.solver_settings.to_clarabel())
 
     def _updated_solver(self, q: np.ndarray, A: sp.csc_array, b: np.ndarray):
         """The persistent solver holding this data: updated in place (A's pattern is the
