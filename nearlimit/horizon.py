@@ -59,9 +59,7 @@ class HorizonConfig:
     min_length: float = 10.0  # m, shortest horizon length (at low speed)
     behind: float = 2.0  # m, extended window: path kept behind s0
     ahead_extra: float = 5.0  # m, extended window: path kept past the predicted end
-    fit_spacing: float = 0.25  # m, spacing of the path samples the polynomial fit uses
-    spline_samples: int = 481  # path samples of the spline fit, equally spaced over the
-    # window: one count for every request, so one least-squares operator (nearlimit.reference)
+    fit_spacing: float = 0.25  # m, spacing of the path samples the fit uses
     obstacle_behind: float = 10.0  # m, obstacles this far behind s0 are still relevant
     obstacle_ahead_extra: float = 10.0  # m, and this far past the window's end
     speed_limit_samples: int = (
@@ -78,11 +76,6 @@ class HorizonConfig:
         if abs(self.horizon / self.step - round(self.horizon / self.step)) > 1e-9:
             raise ValueError(
                 f"horizon {self.horizon} s is not a whole number of {self.step} s steps"
-            )
-        if self.spline_samples < self.spline_pieces + 3:
-            raise ValueError(
-                f"a {self.spline_pieces}-piece spline fit needs spline_samples >= "
-                f"{self.spline_pieces + 3}, got {self.spline_samples}"
             )
         if self.window not in ("extended", "paper") or self.kappa_source not in ("path", "fit"):
             raise ValueError(
@@ -168,18 +161,15 @@ def prepare_request(
     else:
         reach = max((v0 + max(a_max, 0.0) * config.horizon / 2) * config.horizon, config.min_length)
         window = (-min(config.behind, s0), reach + config.ahead_extra)
+    n_fit = (
+        max(int(np.ceil((window[1] - window[0]) / config.fit_spacing)), 4 * config.fit_order) + 1
+    )
+    sigma_fit = np.linspace(window[0], window[1], n_fit)
+    xy_fit = path.extended_offset_point(s0 + sigma_fit)
     if config.reference == "poly":
-        n_fit = (
-            max(int(np.ceil((window[1] - window[0]) / config.fit_spacing)), 4 * config.fit_order)
-            + 1
-        )
-        sigma_fit = np.linspace(window[0], window[1], n_fit)
-        xy_fit = path.extended_offset_point(s0 + sigma_fit)
         ref_x = fit_polynomial(sigma_fit, xy_fit[:, 0], config.fit_order)
         ref_y = fit_polynomial(sigma_fit, xy_fit[:, 1], config.fit_order)
     else:
-        sigma_fit = np.linspace(window[0], window[1], config.spline_samples)
-        xy_fit = path.extended_offset_point(s0 + sigma_fit)
         ref_x, ref_y = fit_spline_uniform(window[0], window[1], xy_fit, config.spline_pieces)
 
     if config.kappa_source == "path":

@@ -97,7 +97,7 @@ def fit_spline_uniform(
     sigma from ``start`` to ``end`` (m): m piecewise polynomials, the same fits.
 
     On an equally spaced grid everything but the samples is fixed per (n, pieces) and
-    computed once (:func:`_uniform_fit`, in the grid's unit variable u = (sigma - start) /
+    computed once per sample count (:func:`_uniform_fit`, in the grid's unit variable u = (sigma - start) /
     (end - start)): each sample's four B-splines, the banded Cholesky factor of the normal
     equations B^T B c = B^T y, and the map from B-spline coefficients to piece coefficients.
     A fit is then B^T y (sums in a fixed order), two banded triangular solves and one small
@@ -154,11 +154,10 @@ class _UniformFit:
     # coefficient of B-spline j + r (the only four B-splines non-zero on piece j)
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=1024)
 def _uniform_fit(samples: int, pieces: int) -> _UniformFit:
-    """The :class:`_UniformFit` of ``samples`` points and ``pieces`` pieces (computed once).
-    Each B-spline basis function converted to pieces (``PPoly.from_spline``) gives its share
-    of the piece coefficients."""
+    """The :class:`_UniformFit` of ``samples`` points and ``pieces`` pieces (computed once
+    per sample count, about 0.3 ms: the horizon's count changes with the speed)."""
     knots = _clamped_knots(0.0, 1.0, pieces)
     design = BSpline.design_matrix(np.linspace(0.0, 1.0, samples), knots, _SPLINE_DEGREE)
     width = _SPLINE_DEGREE + 1  # non-zero B-splines per sample, consecutive
@@ -166,17 +165,28 @@ def _uniform_fit(samples: int, pieces: int) -> _UniformFit:
     banded = np.zeros((width, normal.shape[0]))
     for offset in range(width):  # upper form: banded[degree - offset, j] = normal[j - offset, j]
         banded[_SPLINE_DEGREE - offset, offset:] = np.diagonal(normal, offset)
-    each_basis = np.stack(
-        [
-            _piecewise(PPoly.from_spline(BSpline(knots, b, _SPLINE_DEGREE))).coeffs
-            for b in np.eye(normal.shape[0])
-        ],
-        axis=-1,
-    )  # (pieces, 4, pieces + 3)
-    maps = np.stack([each_basis[j, :, j : j + width] for j in range(pieces)])
     return _UniformFit(
         design.indices.astype(np.intp),
         design.data.reshape(samples, width),
         cholesky_banded(banded),
-        maps,
+        _piece_maps(pieces),
     )
+
+
+@lru_cache(maxsize=16)
+def _piece_maps(pieces: int) -> np.ndarray:
+    """(pieces, 4, 4) :attr:`_UniformFit.piece_maps`: each B-spline basis function of the
+    unit interval converted to pieces (``PPoly.from_spline``) gives its share of the piece
+    coefficients. Read-only: it is shared by every fit."""
+    knots = _clamped_knots(0.0, 1.0, pieces)
+    width = _SPLINE_DEGREE + 1
+    each_basis = np.stack(
+        [
+            _piecewise(PPoly.from_spline(BSpline(knots, b, _SPLINE_DEGREE))).coeffs
+            for b in np.eye(pieces + _SPLINE_DEGREE)
+        ],
+        axis=-1,
+    )  # (pieces, 4, pieces + 3)
+    maps = np.stack([each_basis[j, :, j : j + width] for j in range(pieces)])
+    maps.flags.writeable = False
+    return maps
