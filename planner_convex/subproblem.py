@@ -25,6 +25,7 @@ kept), solves, and reads the controls back through the program's variable column
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -78,7 +79,8 @@ class SubproblemSolution:
     status: str  # Clarabel's status, or why there was no solve
     controls: np.ndarray | None
     iterations: int  # interior-point iterations, both solves' when it was refined
-    solve_time_s: float  # inside Clarabel
+    solve_time_s: float  # wall time of Clarabel's update and solves (its own solve_time
+    # adds the setup of the solver's construction, about 0.3 ms here, to every solve)
     refined: bool = False  # solved again with iterative refinement after falling short
 
 
@@ -231,11 +233,12 @@ class ConvexSubproblem:
             return SubproblemSolution(False, f"parameters {bad} are not finite", None, 0, 0.0)
         q, A, b = self._data_map.apply(vector)
         try:
+            start = time.perf_counter()
             solver = self._updated_solver(q, A, b)
             attempts = [solver.solve()]
-            settings = self.solver_settings
-            if str(attempts[0].status) != SOLVED and settings.refine_on_failure:
+            if str(attempts[0].status) != SOLVED and self.solver_settings.refine_on_failure:
                 attempts.append(self._refined_solve(solver))
+            solver_time = time.perf_counter() - start
         except Exception as err:  # Clarabel raises a bare Exception on data it cannot take
             self._solver = None
             return SubproblemSolution(False, f"Clarabel error: {err}", None, 0, 0.0)
@@ -248,7 +251,7 @@ class ConvexSubproblem:
             status,
             np.array(controls) if solved else None,
             sum(int(a.iterations) for a in attempts),
-            sum(float(a.solve_time) for a in attempts),
+            solver_time,
             refined=len(attempts) > 1,
         )
 
