@@ -47,10 +47,14 @@ SOLVED = "Solved"  # Clarabel's status of a solve to its full tolerances
 
 @dataclass(frozen=True)
 class ClarabelSettings:
-    """Clarabel's settings for the SCP subproblems, chosen by measurement on the subproblems
-    of 240 recorded requests (README "planner_convex")."""
+    """Clarabel's settings for the SCP subproblems, chosen by measurement (README
+    "planner_convex"): on the subproblems of 240 recorded requests, iterative refinement
+    took a third of each solve and changed no solution beyond the tolerances, equilibration
+    kept the p95 iterations lower (17 against 21); on the 720 requests of ``nearlimit bench``,
+    tolerance 1e-7 planned within 4e-4 of the cost 1e-8 plans (median 5e-10) at 0.3 ms less
+    per plan, 1e-6 within 1.2 %."""
 
-    tolerance: float = 1e-8  # Clarabel's tol_gap_abs, tol_gap_rel and tol_feas
+    tolerance: float = 1e-7  # Clarabel's tol_gap_abs, tol_gap_rel and tol_feas
     iterative_refinement: bool = False  # refine each KKT solve
     equilibrate: bool = True  # Ruiz scaling, computed when the solver is built
     max_iterations: int = 50  # interior-point iterations

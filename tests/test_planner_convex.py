@@ -80,8 +80,10 @@ def test_one_compiled_program_and_one_clarabel_solver_updated_in_place():
 def test_the_updated_solver_solves_each_subproblem_as_a_fresh_cvxpy_solve():
     """Subproblems with and without obstacle planes (exact zeros in the data), solved one
     after the other by the one persistent solver, against CVXPY's whole chain and a new
-    Clarabel solver at tight tolerances, each from scratch."""
-    planner = ScpPlanner(gamma=ENV.gamma)
+    Clarabel solver, each from scratch, both at tight tolerances."""
+    planner = ScpPlanner(
+        gamma=ENV.gamma, settings=ScpSettings(solver=ClarabelSettings(tolerance=1e-9))
+    )
     solves = _recording(planner)
     obstacle = place_obstacle(CircleObstacle(45.0, 0.0, 1.0), STRAIGHT)
     planner.plan(_request(STRAIGHT, 10.0, 12.0, obstacles=(obstacle,)))
