@@ -273,10 +273,10 @@ def test_export_then_import_gives_the_same_scenario(exported, name):
 
 
 def _trajectory_centre(k: int) -> np.ndarray:
-    """The hand-written car's covering centre at time step k: its reference point (20 + 0.5 k
+    """The hand-written car's covering centre at time step k: its reference point (40 + 0.5 k
     cos h, 2.25 + 0.5 k sin h), h = -0.04 rad, plus its rectangle's centre 1 m ahead of it."""
     h = -0.04
-    return np.array([20.0 + (0.5 * k + 1.0) * math.cos(h), 2.25 + (0.5 * k + 1.0) * math.sin(h)])
+    return np.array([40.0 + (0.5 * k + 1.0) * math.cos(h), 2.25 + (0.5 * k + 1.0) * math.sin(h)])
 
 
 @needs_commonroad

@@ -3,8 +3,8 @@
      (bounds 4.0 m left and 3.5 m right of y = 0), a 45 deg left arc of centre-line radius
      49.75 m about (60, 50) with a vertex every 5 deg, and a 50 m straight narrowing to 3.0 m
      either side; a parked car (rectangle), a triangle of debris (polygon), a car changing
-     lanes at 5 m/s for 2 s (rectangle off its reference point); the goal 25 m into the last
-     straight, reachable until time step 300. -->
+     lanes at 5 m/s for 2 s from x = 40 m (rectangle off its reference point); the goal 25 m
+     into the last straight, reachable until time step 300. -->
 <commonRoad timeStepSize="0.1" commonRoadVersion="2020a" author="nearlimit tests" affiliation="" source="hand-crafted" benchmarkID="ZAM_Handwritten-1_1_T-1" date="2026-01-01">
   <location>
     <geoNameId>-999</geoNameId>
@@ -268,7 +268,7 @@
     <initialState>
       <position>
         <point>
-          <x>20.0000</x>
+          <x>40.0000</x>
           <y>2.2500</y>
         </point>
       </position>
@@ -295,7 +295,7 @@
       <state>
         <position>
           <point>
-            <x>20.4996</x>
+            <x>40.4996</x>
             <y>2.2300</y>
           </point>
         </position>
@@ -312,7 +312,7 @@
       <state>
         <position>
           <point>
-            <x>20.9992</x>
+            <x>40.9992</x>
             <y>2.2100</y>
           </point>
         </position>
@@ -329,7 +329,7 @@
       <state>
         <position>
           <point>
-            <x>21.4988</x>
+            <x>41.4988</x>
             <y>2.1900</y>
           </point>
         </position>
@@ -346,7 +346,7 @@
       <state>
         <position>
           <point>
-            <x>21.9984</x>
+            <x>41.9984</x>
             <y>2.1700</y>
           </point>
         </position>
@@ -363,7 +363,7 @@
       <state>
         <position>
           <point>
-            <x>22.4980</x>
+            <x>42.4980</x>
             <y>2.1500</y>
           </point>
         </position>
@@ -380,7 +380,7 @@
       <state>
         <position>
           <point>
-            <x>22.9976</x>
+            <x>42.9976</x>
             <y>2.1300</y>
           </point>
         </position>
@@ -397,7 +397,7 @@
       <state>
         <position>
           <point>
-            <x>23.4972</x>
+            <x>43.4972</x>
             <y>2.1100</y>
           </point>
         </position>
@@ -414,7 +414,7 @@
       <state>
         <position>
           <point>
-            <x>23.9968</x>
+            <x>43.9968</x>
             <y>2.0900</y>
           </point>
         </position>
@@ -431,7 +431,7 @@
       <state>
         <position>
           <point>
-            <x>24.4964</x>
+            <x>44.4964</x>
             <y>2.0700</y>
           </point>
         </position>
@@ -448,7 +448,7 @@
       <state>
         <position>
           <point>
-            <x>24.9960</x>
+            <x>44.9960</x>
             <y>2.0501</y>
           </point>
         </position>
@@ -465,7 +465,7 @@
       <state>
         <position>
           <point>
-            <x>25.4956</x>
+            <x>45.4956</x>
             <y>2.0301</y>
           </point>
         </position>
@@ -482,7 +482,7 @@
       <state>
         <position>
           <point>
-            <x>25.9952</x>
+            <x>45.9952</x>
             <y>2.0101</y>
           </point>
         </position>
@@ -499,7 +499,7 @@
       <state>
         <position>
           <point>
-            <x>26.4948</x>
+            <x>46.4948</x>
             <y>1.9901</y>
           </point>
         </position>
@@ -516,7 +516,7 @@
       <state>
         <position>
           <point>
-            <x>26.9944</x>
+            <x>46.9944</x>
             <y>1.9701</y>
           </point>
         </position>
@@ -533,7 +533,7 @@
       <state>
         <position>
           <point>
-            <x>27.4940</x>
+            <x>47.4940</x>
             <y>1.9501</y>
           </point>
         </position>
@@ -550,7 +550,7 @@
       <state>
         <position>
           <point>
-            <x>27.9936</x>
+            <x>47.9936</x>
             <y>1.9301</y>
           </point>
         </position>
@@ -567,7 +567,7 @@
       <state>
         <position>
           <point>
-            <x>28.4932</x>
+            <x>48.4932</x>
             <y>1.9101</y>
           </point>
         </position>
@@ -584,7 +584,7 @@
       <state>
         <position>
           <point>
-            <x>28.9928</x>
+            <x>48.9928</x>
             <y>1.8901</y>
           </point>
         </position>
@@ -601,7 +601,7 @@
       <state>
         <position>
           <point>
-            <x>29.4924</x>
+            <x>49.4924</x>
             <y>1.8701</y>
           </point>
         </position>
@@ -618,7 +618,7 @@
       <state>
         <position>
           <point>
-            <x>29.9920</x>
+            <x>49.9920</x>
             <y>1.8501</y>
           </point>
         </position>
