@@ -1,7 +1,10 @@
 """``NlpPlanner``: the paper's MPC solved by IPOPT (converged) or a capped SQP (real time).
 
 The NLP (:mod:`planner_nlp.problem`) is built once per planner and solved many times with
-new parameters. Each solve is warm-started from the previous solution shifted by the time
+new parameters: IPOPT solves the whole NLP, the real-time SQP the same problem one stage at
+a time (:mod:`planner_nlp.stage`, compiled once and cached, :mod:`planner_nlp.compiled`).
+Both evaluate their plans, cost terms and constraint violations with the per-stage
+functions, each stage on the reference piece holding its arc length: the whole NLP's values. Each solve is warm-started from the previous solution shifted by the time
 elapsed since it (primal and dual, interpolated along the stages); after a failure the warm
 start is dropped so that one bad solve does not poison the next. A failed solve never
 raises: the planner returns the previous plan shifted, or a braking plan when there is none
@@ -25,19 +28,26 @@ from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds
 from nearlimit.models import DIU, KB, KBU
 from nearlimit.planning import DI, Plan, PlanRequest
+from planner_nlp.compiled import compiled
 from planner_nlp.problem import (
+    RESIDUALS,
     ROAD_ROWS,
     SLACKS,
     Model,
     build_problem,
+    initial_state,
+    make_layout,
     pack_parameters,
+    stage_data,
 )
-from planner_nlp.sqp import GaussNewtonSqp
+from planner_nlp.sqp import Buffered, GaussNewtonSqp
+from planner_nlp.stage import StageParameters, build_stage_functions, constants
 
 logger = logging.getLogger(__name__)
 
 Mode = Literal["realtime", "converged"]
 REALTIME_ITERATIONS = {"double-integrator": 5, "kinematic-bicycle": 6}  # the paper's section V
+QP_REGULARIZATION = 1e-6  # the real-time SQP's diagonal Hessian term (planner_nlp.sqp)
 _QP_OPTIONS = {
     "qrqp": {
         "print_iter": False,
@@ -126,26 +136,41 @@ class NlpPlanner:
             if self.horizon.reference == "poly"
             else (self.horizon.spline_pieces, 3)
         )
-        nlp, residual, self.layout, self._cost_terms, self._trajectory = build_problem(
-            model,
-            steps,
-            self.horizon.step,
-            self.gamma,
-            self.settings.weights,
-            pieces,
-            order,
-            self.settings.obstacle_slots,
-            self.settings.car,
+        settings = self.settings
+        self.layout = make_layout(model, steps, pieces, order, settings.obstacle_slots)
+        functions = compiled(
+            f"nlp_{'di' if model == 'double-integrator' else 'kb'}_k{steps}_o{order}"
+            f"_s{settings.obstacle_slots}",
+            build_stage_functions(model, self.layout).all(),
         )
-        self._g = ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])
-        self.iterations_cap = self.settings.max_iterations or REALTIME_ITERATIONS[model]
+        stage_constants = constants(
+            self.horizon.step, self.gamma, settings.car, settings.weights, QP_REGULARIZATION
+        )
+        self._rollout = Buffered(functions["rollout"])
+        self._values = Buffered(
+            functions["values"], {"x0": self._rollout.arrays["x0"], "w": self._rollout.arrays["w"]}
+        )
+        self._rollout.arrays["c"][:] = stage_constants
+        self._values.arrays["c"][:] = stage_constants
+        self.iterations_cap = settings.max_iterations or REALTIME_ITERATIONS[model]
         if mode == "converged":
+            nlp = build_problem(
+                model,
+                steps,
+                self.horizon.step,
+                self.gamma,
+                settings.weights,
+                pieces,
+                order,
+                settings.obstacle_slots,
+                settings.car,
+            )[0]
             options = {
                 "print_time": False,
                 "ipopt.print_level": 0,
                 "ipopt.sb": "yes",
-                "ipopt.tol": self.settings.ipopt_tolerance,
-                "ipopt.max_iter": self.settings.ipopt_max_iterations,
+                "ipopt.tol": settings.ipopt_tolerance,
+                "ipopt.max_iter": settings.ipopt_max_iterations,
             }
             self._solver = ca.nlpsol("mpc", "ipopt", nlp, options)
             # IPOPT's warm-start mode needs multipliers; a cold start uses its defaults.
@@ -154,9 +179,9 @@ class NlpPlanner:
         else:
             solvers = tuple(
                 (name, _QP_OPTIONS.get(name, {"error_on_fail": False}))
-                for name in (self.settings.qp_solver, *self.settings.backup_qp_solvers)
+                for name in (settings.qp_solver, *settings.backup_qp_solvers)
             )
-            self._sqp = GaussNewtonSqp(nlp["x"], nlp["p"], residual, nlp["g"], solvers)
+            self._sqp = GaussNewtonSqp(functions, stage_constants, solvers)
         self._lbg, self._ubg = self._constraint_bounds()
         self._previous: Plan | None = None
         self._warm: dict | None = None
@@ -216,21 +241,42 @@ class NlpPlanner:
         """Start the next solve from a :meth:`snapshot`."""
         self._previous, self._warm = snapshot
 
-    # ------------------------------------------------------------------ initial guesses
-    def _rollout_guess(self, request: PlanRequest, params: np.ndarray) -> np.ndarray:
-        """A feasible first guess: zero controls (the model coasting from x0) and the obstacle
-        slack its constraints require."""
-        controls = np.zeros((self.layout.steps, self.layout.nu))
-        return self.layout.join_w(controls, self._slacks_for(controls, params))
+    # ------------------------------------------------------------------ evaluation
+    def _states(self, x0: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The states (K+1, nx) that x0 and w give (eq. 11b)."""
+        self._rollout.arrays["x0"][:] = x0
+        self._rollout.arrays["w"][:] = w
+        self._rollout()
+        return self._rollout.arrays["states"].reshape(self.layout.steps + 1, -1).copy()
 
-    def _slacks_for(self, controls: np.ndarray, params: np.ndarray) -> np.ndarray:
+    def _evaluate(
+        self, x0: np.ndarray, w: np.ndarray, parameters: StageParameters
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(states (K+1, nx), residuals (K, n_r), g) at w, each stage on the reference piece
+        holding its arc length: the whole NLP's values at w."""
+        states = self._states(x0, w)
+        parameters.select(states)
+        self._values.arrays["P"][:] = parameters.matrix.ravel()
+        self._values()
+        residuals = self._values.arrays["residuals"].reshape(self.layout.steps, -1).copy()
+        return states, residuals, self._values.arrays["g"].copy()
+
+    def _cost_terms(self, residuals: np.ndarray) -> dict[str, float]:
+        """The named cost terms, sums of the squared residuals (K, n_r) of each."""
+        rows = {name: [i] for i, name in enumerate(RESIDUALS[:-1])}
+        rows["control"] = list(range(len(RESIDUALS) - 1, residuals.shape[1]))
+        return {name: float(np.sum(residuals[:, rows[name]] ** 2)) for name in RESIDUALS}
+
+    # ------------------------------------------------------------------ initial guesses
+    def _slacks_for(
+        self, x0: np.ndarray, controls: np.ndarray, parameters: StageParameters
+    ) -> np.ndarray:
         """The smallest slacks that satisfy eq. (14d) and the road corridor for these
         controls, (K, 2): at zero slack the obstacle rows of g are -mask p_o (per stage and
         slot) and the road rows minus the corridor's excess."""
         layout = self.layout
-        g = np.asarray(
-            self._g(layout.join_w(controls, np.zeros((layout.steps, len(SLACKS)))), params)
-        ).ravel()
+        zero_slacks = np.zeros((layout.steps, len(SLACKS)))
+        g = self._evaluate(x0, layout.join_w(controls, zero_slacks), parameters)[2]
         start = layout.steps * layout.n_env
         obstacle = g[start : start + layout.steps * layout.slots].reshape(
             layout.steps, layout.slots
@@ -276,53 +322,59 @@ class NlpPlanner:
             )
         if not np.all(np.isfinite(request.state)):
             return self._fail(request, "invalid request", "state is not finite", start)
-        params, dropped = pack_parameters(
-            request, self.layout, self.model, self.settings.obstacle_slots
-        )
-        lbx, ubx = self._variable_bounds(request)
+        settings, layout = self.settings, self.layout
+        x0 = initial_state(request, self.model)
         shifted = self._shifted_guess(request)
-        guess = shifted or {"x0": self._rollout_guess(request, params)}
-        v_max = stage_speed_bounds(request, None)
-        steer_bound = self.model == "kinematic-bicycle" and self.settings.lateral_steer_bound
+        zero_controls = np.zeros((layout.steps, layout.nu))
+        guess_w = shifted["x0"] if shifted else layout.join_w(zero_controls, 0 * zero_controls)
+        guess_states = self._states(x0, guess_w)
+        s_index = DI.S if self.model == "double-integrator" else KB.S
         road = bool(np.isfinite(request.road_half_width))
+        v_max = None
         # The guess's states depend on x0 and its controls only, not on the obstacle or speed
-        # parameters packed below (the rollout guess is rebuilt with zero controls again).
-        guess_states = (
-            np.asarray(self._trajectory(guess["x0"], params))
-            if request.obstacles or self.settings.stage_speed_bounds or steer_bound or road
-            else None
-        )
-        if request.obstacles or self.settings.stage_speed_bounds or road:
-            sigma = guess_states[:, DI.S if self.model == "double-integrator" else KB.S]
+        # parameters below (the rollout guess gets its slacks once they are known).
+        if request.obstacles or settings.stage_speed_bounds or road:
+            sigma = guess_states[:, s_index]
             v_max = stage_speed_bounds(
                 request,
-                sigma if self.settings.stage_speed_bounds else None,
-                speed_factor=self.settings.stage_speed_factor,
+                sigma if settings.stage_speed_bounds else None,
+                speed_factor=settings.stage_speed_factor,
             )
-            params, _ = pack_parameters(
+            data = stage_data(
                 request,
-                self.layout,
+                layout,
                 self.model,
-                self.settings.obstacle_slots,
                 sigma,
-                self.settings.obstacle_window,
+                settings.obstacle_window,
                 v_max,
-                corridor_inset(self.settings.car, self.settings.road_margin),
+                corridor_inset(settings.car, settings.road_margin),
                 guess_states[:, :2],
             )
-            if shifted is None:
-                guess = {"x0": self._rollout_guess(request, params)}
-        if steer_bound:
+        else:
+            data = stage_data(request, layout, self.model)
+        parameters = StageParameters(layout, data, request, s_index)
+        guess = shifted or {
+            "x0": layout.join_w(zero_controls, self._slacks_for(x0, zero_controls, parameters))
+        }
+        lbx, ubx = self._variable_bounds(request)
+        if self.model == "kinematic-bicycle" and settings.lateral_steer_bound:
             # The speed each control acts at: the guess's, or the stage's target when lower
             # (a guess coasting into a tight curve would otherwise forbid the steering it needs).
-            targets = np.concatenate([[request.v0], v_max[:-1]])
+            targets = np.concatenate([[request.v0], data.v_max[:-1]])
             speeds = np.minimum(guess_states[:-1, KB.V], targets)
             lbx, ubx = self._variable_bounds(request, speeds)
         try:
             if self.mode == "converged":
                 solver = self._warm_solver if shifted else self._solver
                 call_start = time.perf_counter()
-                solution = solver(p=params, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, **guess)
+                solution = solver(
+                    p=pack_parameters(request, data),
+                    lbx=lbx,
+                    ubx=ubx,
+                    lbg=self._lbg,
+                    ubg=self._ubg,
+                    **guess,
+                )
                 call_time = time.perf_counter() - call_start
                 stats = solver.stats()
                 w = np.asarray(solution["x"]).ravel()
@@ -343,7 +395,8 @@ class NlpPlanner:
                 # interpolated multipliers misled qpOASES' active-set hot start (measured).
                 result = self._sqp.solve(
                     guess["x0"],
-                    params,
+                    x0,
+                    parameters,
                     lbx,
                     ubx,
                     self._lbg,
@@ -359,10 +412,11 @@ class NlpPlanner:
         if not np.all(np.isfinite(w)):
             return self._fail(request, status, "solver returned non-finite values", start)
         if self.mode == "realtime":
-            w = self._project(request, w, params)
-        violation = self._violation(w, params, lbx, ubx)
+            w = self._project(request, x0, w, parameters)
+        states, residuals, g = self._evaluate(x0, w, parameters)
+        violation = self._violation(w, g, lbx, ubx)
         if self.mode == "realtime":
-            solved = solved and violation <= self.settings.accept_violation
+            solved = solved and violation <= settings.accept_violation
         if not solved:
             return self._fail(
                 request,
@@ -378,31 +432,43 @@ class NlpPlanner:
             "time": request.time,
             "s0": request.s0,
         }
-        terms = {n: float(v) for n, v in self._cost_terms(w=w, p=params).items()}
+        terms = self._cost_terms(residuals)
         message = (
-            f"{dropped} obstacles beyond the {self.settings.obstacle_slots} slots were ignored"
-            if dropped
+            f"{data.dropped} obstacles beyond the {settings.obstacle_slots} slots were ignored"
+            if data.dropped
             else ""
         )
-        if dropped:
+        if data.dropped:
             logger.warning("%s: %s", self.name, message)
-        plan = self._to_plan(
-            request,
-            w,
-            params,
-            status,
-            iterations,
-            float(sum(terms.values())),
-            terms,
-            violation,
-            start,
-            solver_time,
-            message,
+        controls, _ = layout.split_w(w)
+        plan = Plan(
+            t=request.time + request.step * np.arange(layout.steps + 1),
+            xy=states[:, :2],
+            heading=states[:, DI.PSI if self.model == "double-integrator" else KB.PSI],
+            speed=states[:, DI.VX if self.model == "double-integrator" else KB.V],
+            accel=controls[:, DIU.UX if self.model == "double-integrator" else KBU.A],
+            sigma=states[:, s_index],
+            states=states,
+            controls=controls,
+            model=self.model,
+            success=True,
+            status=status,
+            cost=float(sum(terms.values())),
+            cost_terms=terms,
+            iterations=iterations,
+            solve_time_s=time.perf_counter() - start,
+            solver_time_s=float(solver_time),
+            max_violation=violation,
+            message=message,
+            s0=request.s0,
+            speed_target=data.v_max,
         )
         self._previous = plan
         return plan
 
-    def _project(self, request: PlanRequest, w: np.ndarray, params: np.ndarray) -> np.ndarray:
+    def _project(
+        self, request: PlanRequest, x0: np.ndarray, w: np.ndarray, parameters: StageParameters
+    ) -> np.ndarray:
         """Controls pulled into the envelope, obstacle slacks recomputed (real-time mode).
 
         Full Gauss-Newton steps on a linearized ellipse can overshoot it by a little; scaling
@@ -428,69 +494,12 @@ class NlpPlanner:
             controls[:, KBU.DELTA] = np.clip(
                 controls[:, KBU.DELTA], -self.settings.car.max_steer, self.settings.car.max_steer
             )
-        return self.layout.join_w(controls, self._slacks_for(controls, params))
+        return self.layout.join_w(controls, self._slacks_for(x0, controls, parameters))
 
-    def _violation(
-        self, w: np.ndarray, params: np.ndarray, lbx: np.ndarray, ubx: np.ndarray
-    ) -> float:
-        g = np.asarray(self._g(w, params)).ravel()
+    def _violation(self, w: np.ndarray, g: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> float:
+        """The largest violation of the constraints g at w and of the bounds on w."""
         over = np.concatenate([self._lbg - g, g - self._ubg, lbx - w, w - ubx])
         return float(np.max(over[np.isfinite(over)], initial=0.0))
-
-    def _to_plan(
-        self,
-        request,
-        w,
-        params,
-        status,
-        iterations,
-        cost,
-        terms,
-        violation,
-        start,
-        solver_time,
-        message,
-    ) -> Plan:
-        controls, _ = self.layout.split_w(w)
-        states = np.asarray(self._trajectory(w, params))
-        if self.model == "double-integrator":
-            xy, heading, speed, accel, sigma = (
-                states[:, [DI.X, DI.Y]],
-                states[:, DI.PSI],
-                states[:, DI.VX],
-                controls[:, DIU.UX],
-                states[:, DI.S],
-            )
-        else:
-            xy, heading, speed, accel, sigma = (
-                states[:, [KB.X, KB.Y]],
-                states[:, KB.PSI],
-                states[:, KB.V],
-                controls[:, KBU.A],
-                states[:, KB.S],
-            )
-        return Plan(
-            t=request.time + request.step * np.arange(self.layout.steps + 1),
-            xy=xy,
-            heading=heading,
-            speed=speed,
-            accel=accel,
-            sigma=sigma,
-            states=states,
-            controls=controls,
-            model=self.model,
-            success=True,
-            status=status,
-            cost=cost,
-            cost_terms=terms,
-            iterations=iterations,
-            solve_time_s=time.perf_counter() - start,
-            solver_time_s=float(solver_time),
-            max_violation=violation,
-            message=message,
-            s0=request.s0,
-            speed_target=params[self.layout.nx : self.layout.nx + self.layout.steps],
-        )
 
     def _fail(
         self, request: PlanRequest, status: str, message: str, start: float, iterations: int = 0

@@ -1,4 +1,5 @@
-"""Transcription of the paper's MPC, eqs. (11), (13), (14), into one CasADi NLP.
+"""Transcription of the paper's MPC, eqs. (11), (13), (14), into CasADi: one stage's terms, and
+the whole NLP built from them.
 
 Single shooting: the decision variables are the controls u_k and the obstacle slacks
 O_tol_k (k = 0..K-1); the states follow from x(t0) (eq. 11c) by the explicit-Euler steps
@@ -22,9 +23,16 @@ u_{K-1} free; we charge the states k = 1..K, the same number of terms, shifted b
 A small weight on the controls (``MpcWeights.control``, default 1e-4) makes the solution
 unique where the tracking cost is flat; set it to 0 for the paper's cost.
 
+One stage's residuals and constraints are written once (:func:`stage_terms`, with the
+dynamics step :func:`next_state`): :func:`build_problem` strings them into the whole NLP
+over the request's whole reference (IPOPT solves it: the converged planner), and
+:mod:`planner_nlp.stage` maps them over the stages with each stage's own piece of the
+reference as parameters (the real-time SQP).
+
 Everything that changes between solves is a parameter: x(t0), v_max, the envelope, the
 reference's knots and coefficients, and ``obstacle_slots`` parabolas (unused slots hold
-p = -1, which no slack can feel). a_min(v0), a_max(v0) are variable bounds.
+p = -1, which no slack can feel). a_min(v0), a_max(v0) are variable bounds. The numbers
+behind them are computed once per solve (:func:`stage_data`) and packed for either form.
 """
 
 from __future__ import annotations
@@ -47,6 +55,8 @@ from numerics.symbolic import casadi_numpy
 Model = Literal["double-integrator", "kinematic-bicycle"]
 SLACKS = ("O_tol", "R_tol")  # obstacle slack (eq. 14d), road-corridor slack (ours)
 ROAD_ROWS = 2  # corridor half-planes per stage (nearlimit.corridor)
+ENVELOPE_SIZE = 8  # alpha, beta, A (2x2), b (2)
+RESIDUALS = ("speed", "x", "y", "obstacle", "road", "control")  # cost terms, in residual order
 
 
 @dataclass(frozen=True)
@@ -66,7 +76,7 @@ class Layout:
         return self.steps * (self.nu + len(SLACKS))
 
     def split_w(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(controls (K, nu), slacks (K, 1)) from the flat variable vector."""
+        """(controls (K, nu), slacks (K, 2)) from the flat variable vector."""
         w = np.asarray(w).ravel()
         a = self.steps * self.nu
         return w[:a].reshape(self.steps, self.nu), w[a:].reshape(self.steps, len(SLACKS))
@@ -80,6 +90,30 @@ class Layout:
         return (("envelope", self.n_env), ("obstacles", self.slots), ("road", ROAD_ROWS))
 
 
+def make_layout(model: Model, steps: int, pieces: int, order: int, slots: int) -> Layout:
+    """The layout of ``model``'s problem: 7 states, 2 controls and 3 envelope rows per stage
+    for the double integrator, 5, 2 and 0 for the bicycle."""
+    nx, nu, n_env = (7, 2, 3) if model == "double-integrator" else (5, 2, 0)
+    return Layout(steps, nx, nu, pieces, order, slots, n_env)
+
+
+def next_state(model: Model, state, control, step, gamma, cg_to_front, cg_to_rear):
+    """x_{k+1} = x_k + h f(x_k, u_k), the explicit-Euler step of eq. (11b), h = ``step`` s
+    (symbols, CasADi in its numpy mode; the constants may be symbols too): the double
+    integrator with gamma (rad/m), or the bicycle with l_f, l_r (m)."""
+    if model == "double-integrator":
+        return state + step * double_integrator(state, control, gamma)
+    return state + step * kinematic_bicycle(state, control, cg_to_front, cg_to_rear)
+
+
+def polynomial_eval(u, coeffs):
+    """sum_k coeffs[k] u^k by Horner's rule (coeffs lowest order first; symbols or numbers)."""
+    value = coeffs[len(coeffs) - 1]
+    for k in range(len(coeffs) - 2, -1, -1):
+        value = value * u + coeffs[k]
+    return value
+
+
 def piecewise_eval(sigma, knots, coeffs):
     """p(sigma) of :class:`~nearlimit.reference.PiecewisePolynomial` on CasADi symbols.
 
@@ -89,16 +123,71 @@ def piecewise_eval(sigma, knots, coeffs):
     pieces, terms = coeffs.shape
 
     def piece(j):
-        u = sigma - knots[j]
-        value = coeffs[j, terms - 1]
-        for k in range(terms - 2, -1, -1):
-            value = value * u + coeffs[j, k]
-        return value
+        return polynomial_eval(sigma - knots[j], [coeffs[j, k] for k in range(terms)])
 
     value = piece(0)
     for j in range(1, pieces):
         value = ca.if_else(sigma >= knots[j], piece(j), value)
     return value
+
+
+def stage_terms(
+    model: Model,
+    x_next,
+    control,
+    slacks,
+    v_max,
+    env,
+    reference,
+    obstacles,
+    mask,
+    road,
+    root_weights,
+    slots: int,
+):
+    """One stage's cost residuals and constraints, eqs. (13), (11d)-(11g), (14d) and the road
+    corridor, on CasADi symbols.
+
+    x_next: x_{k+1} (nx,); control: u_k (nu,); slacks: [O_tol_k, R_tol_k]; v_max: the stage's
+    speed target (m/s); env: (8,) [alpha, beta, A (2x2, column-major), b (2)]; reference:
+    sigma -> (p_X(sigma), p_Y(sigma)) in m; obstacles: (slots * 6,) parabola coefficients;
+    mask: (slots,), 1 where the stage sees the slot's obstacle; road: (4,) [normal (2),
+    lower, upper] of the corridor (m); root_weights: the square roots of the weights by residual
+    name (numbers or symbols). Returns ({name in ``RESIDUALS``: residual rows}, g_env
+    (n_env,), g_obs (slots,), g_road (2,)); the cost is the sum of the squared residuals.
+    """
+    if model == "double-integrator":
+        alpha, beta = env[0], env[1]
+        A = ca.reshape(env[2:6], 2, 2)
+        ux, uy = control[DIU.UX], control[DIU.UY]
+        g_env = ca.vertcat(
+            (ux / alpha) ** 2 + (uy / beta) ** 2,
+            A[0, 0] * ux + A[0, 1] * uy - env[6],
+            A[1, 0] * ux + A[1, 1] * uy - env[7],
+        )
+        px, py, psig, pv = x_next[DI.X], x_next[DI.Y], x_next[DI.S], x_next[DI.VX]
+    else:
+        g_env = ca.SX(0, 1)
+        px, py, psig, pv = x_next[KB.X], x_next[KB.Y], x_next[KB.S], x_next[KB.V]
+    ref_x, ref_y = reference(psig)
+    o_tol, r_tol = slacks[0], slacks[1]
+    obstacle_rows = []
+    for j in range(slots):
+        c = obstacles[6 * j : 6 * j + 6]
+        value = c[0] + c[1] * px + c[2] * py + c[3] * px * px + c[4] * px * py + c[5] * py * py
+        obstacle_rows.append(o_tol - mask[j] * value)
+    g_obs = ca.vertcat(*obstacle_rows) if obstacle_rows else ca.SX(0, 1)
+    across = road[0] * px + road[1] * py
+    g_road = ca.vertcat(r_tol - (across - road[3]), r_tol + (across - road[2]))
+    residuals = {
+        "speed": [root_weights["speed"] * (v_max - pv)],
+        "x": [root_weights["x"] * (px - ref_x)],
+        "y": [root_weights["y"] * (py - ref_y)],
+        "obstacle": [root_weights["obstacle"] * o_tol],
+        "road": [root_weights["road"] * r_tol],
+        "control": [root_weights["control"] * control[i] for i in range(control.numel())],
+    }
+    return residuals, g_env, g_obs, g_road
 
 
 @casadi_numpy()
@@ -113,11 +202,11 @@ def build_problem(
     slots: int,
     car: CarGeometry,
 ):
-    """The NLP {x, p, f, g}, the cost's residual vector (f = |residual|^2), the layout, the
-    named cost terms and the state trajectory (K+1, nx) (CasADi Functions of w and p)."""
-    nx, nu = (7, 2) if model == "double-integrator" else (5, 2)
-    n_env = 3 if model == "double-integrator" else 0
-    layout = Layout(steps, nx, nu, pieces, order, slots, n_env)
+    """The NLP {x, p, f, g} over the whole reference, the cost's residual vector
+    (f = |residual|^2), the layout, the named cost terms and the state trajectory (K+1, nx)
+    (CasADi Functions of w and p)."""
+    layout = make_layout(model, steps, pieces, order, slots)
+    nx, nu = layout.nx, layout.nu
     w = ca.SX.sym("w", layout.n_w)
     U = ca.reshape(w[: steps * nu], nu, steps).T
     SL = ca.reshape(w[steps * nu :], len(SLACKS), steps).T
@@ -125,7 +214,7 @@ def build_problem(
     # Parameters: x0 (nx), v_max, env (alpha, beta, A (2x2), b (2)), knots, coeffs x, coeffs y, obstacles.
     p_x0 = ca.SX.sym("x0", nx)
     p_vmax = ca.SX.sym("v_max", steps)  # speed target per stage (one value: the paper)
-    p_env = ca.SX.sym("env", 8)
+    p_env = ca.SX.sym("env", ENVELOPE_SIZE)
     p_knots = ca.SX.sym("knots", pieces + 1)
     p_cx = ca.SX.sym("cx", pieces * (order + 1))
     p_cy = ca.SX.sym("cy", pieces * (order + 1))
@@ -136,56 +225,42 @@ def build_problem(
     cx = ca.reshape(p_cx, order + 1, pieces).T
     cy = ca.reshape(p_cy, order + 1, pieces).T
 
+    def reference(sigma):
+        return piecewise_eval(sigma, p_knots, cx), piecewise_eval(sigma, p_knots, cy)
+
+    root_weights = {name: np.sqrt(getattr(weights, name)) for name in RESIDUALS}
+
     g_env, g_obs, g_road = [], [], []
-    residuals = {"speed": [], "x": [], "y": [], "obstacle": [], "road": [], "control": []}
+    residuals = {name: [] for name in RESIDUALS}
     states = [p_x0]
     for k in range(steps):
-        xk, uk = states[k], U[k, :].T
-        if model == "double-integrator":
-            f = double_integrator(xk, uk, gamma)
-        else:
-            f = kinematic_bicycle(xk, uk, car.cg_to_front, car.cg_to_rear)
-        states.append(xk + step * f)
-        if model == "double-integrator":
-            alpha, beta = p_env[0], p_env[1]
-            A = ca.reshape(p_env[2:6], 2, 2)
-            ux, uy = uk[DIU.UX], uk[DIU.UY]
-            g_env.append(
-                ca.vertcat(
-                    (ux / alpha) ** 2 + (uy / beta) ** 2,
-                    A[0, 0] * ux + A[0, 1] * uy - p_env[6],
-                    A[1, 0] * ux + A[1, 1] * uy - p_env[7],
-                )
-            )
-        x_next = states[k + 1]
-        if model == "double-integrator":
-            px, py, psig, pv = x_next[DI.X], x_next[DI.Y], x_next[DI.S], x_next[DI.VX]
-        else:
-            px, py, psig, pv = x_next[KB.X], x_next[KB.Y], x_next[KB.S], x_next[KB.V]
-        ref_x = piecewise_eval(psig, p_knots, cx)
-        ref_y = piecewise_eval(psig, p_knots, cy)
-        o_tol = SL[k, 0]
-        obstacle_rows = []
-        for j in range(slots):
-            c = p_obs[6 * (k * slots + j) : 6 * (k * slots + j) + 6]
-            value = c[0] + c[1] * px + c[2] * py + c[3] * px * px + c[4] * px * py + c[5] * py * py
-            obstacle_rows.append(o_tol - p_mask[k * slots + j] * value)
-        g_obs.append(ca.vertcat(*obstacle_rows) if obstacle_rows else ca.SX(0, 1))
-        r_tol = SL[k, 1]
-        nx_k, ny_k, lower, upper = (p_road[4 * k + i] for i in range(4))
-        across = nx_k * px + ny_k * py
-        g_road.append(ca.vertcat(r_tol - (across - upper), r_tol + (across - lower)))
-        residuals["speed"].append(np.sqrt(weights.speed) * (p_vmax[k] - pv))
-        residuals["x"].append(np.sqrt(weights.x) * (px - ref_x))
-        residuals["y"].append(np.sqrt(weights.y) * (py - ref_y))
-        residuals["obstacle"].append(np.sqrt(weights.obstacle) * o_tol)
-        residuals["road"].append(np.sqrt(weights.road) * r_tol)
-        residuals["control"].append(np.sqrt(weights.control) * uk)
+        states.append(
+            next_state(model, states[k], U[k, :].T, step, gamma, car.cg_to_front, car.cg_to_rear)
+        )
+        stage_residuals, env_rows, obstacle_rows, road_rows = stage_terms(
+            model,
+            states[k + 1],
+            U[k, :].T,
+            SL[k, :].T,
+            p_vmax[k],
+            p_env,
+            reference,
+            p_obs[6 * slots * k : 6 * slots * (k + 1)],
+            p_mask[slots * k : slots * (k + 1)],
+            p_road[4 * k : 4 * (k + 1)],
+            root_weights,
+            slots,
+        )
+        for name, rows in stage_residuals.items():
+            residuals[name].extend(rows)
+        g_env.append(env_rows)
+        g_obs.append(obstacle_rows)
+        g_road.append(road_rows)
     # The cost is a sum of squares: the Gauss-Newton SQP (planner_nlp.sqp) uses the residuals.
     residual = ca.vertcat(*(ca.vertcat(*r) for r in residuals.values()))
     terms = {name: ca.sumsqr(ca.vertcat(*r)) for name, r in residuals.items()}
     cost = ca.sumsqr(residual)
-    g = ca.vertcat(*(ca.vertcat(*block) for block in (g_env, g_obs, g_road) if block))
+    g = ca.vertcat(*(ca.vertcat(*block) for block in (g_env, g_obs, g_road)))
     nlp = {"x": w, "p": params, "f": cost, "g": g}
     cost_terms = ca.Function(
         "cost_terms", [w, params], [terms[n] for n in terms], ["w", "p"], list(terms)
@@ -194,18 +269,39 @@ def build_problem(
     return nlp, residual, layout, cost_terms, trajectory
 
 
-def pack_parameters(
+@dataclass(frozen=True)
+class StageData:
+    """The numbers one solve's parameters are made of (:func:`stage_data`), for the whole NLP
+    (:func:`pack_parameters`) and the per-stage form (:mod:`planner_nlp.stage`) alike."""
+
+    x0: np.ndarray  # (nx,) initial state in the model's layout, s = 0
+    v_max: np.ndarray  # (K,) m/s, speed target of the states k = 1..K
+    envelope: np.ndarray  # (8,) [alpha, beta, A (column-major), b], m/s^2
+    obstacles: np.ndarray  # (K, slots, 6) parabola coefficients per stage and slot
+    mask: np.ndarray  # (K, slots) 1 where stage k sees slot j
+    road: np.ndarray  # (K, 4) corridor per stage: unit normal (2), lower, upper (m)
+    dropped: int  # obstacles beyond the slots, left out
+
+
+def initial_state(request: PlanRequest, model: Model) -> np.ndarray:
+    """x(t0) (eq. 11c) in the model's layout, with s = 0."""
+    x = request.state
+    if model == "double-integrator":
+        return np.concatenate([x, [0.0]])
+    return np.array([x[DI.X], x[DI.Y], x[DI.PSI], np.hypot(x[DI.VX], x[DI.VY]), 0.0])
+
+
+def stage_data(
     request: PlanRequest,
     layout: Layout,
     model: Model,
-    slots: int,
     sigma: np.ndarray | None = None,
     window: float = np.inf,
     v_max: np.ndarray | None = None,
     road_inset: float = 0.0,
     positions: np.ndarray | None = None,
-) -> tuple[np.ndarray, int]:
-    """The parameter vector for ``request``; also returns how many obstacles were dropped.
+) -> StageData:
+    """The per-stage numbers of ``request``'s parameters.
 
     ``v_max`` (K,) is the speed target of each stage (default: the request's single v_max).
     The road corridor (:func:`nearlimit.corridor.road_corridor`, ``road_inset`` m inside the
@@ -217,35 +313,40 @@ def pack_parameters(
     and gets its parabola turned to the reference's tangent at sigma_{k+1}
     (:func:`nearlimit.obstacles.moved`). Without it every stage sees every obstacle as given.
     """
-    x = request.state
-    if model == "double-integrator":
-        x0 = np.concatenate([x, [0.0]])
-    else:
-        x0 = np.array([x[DI.X], x[DI.Y], x[DI.PSI], np.hypot(x[DI.VX], x[DI.VY]), 0.0])
-    env: AccelerationEnvelope = request.envelope
-    env_vec = np.concatenate([[env.alpha, env.beta], env.polygon_matrix.T.ravel(), env.polygon_rhs])
     if request.ref_x.pieces != layout.pieces or request.ref_x.order != layout.order:
         raise ValueError(
             f"plan request: reference has {request.ref_x.pieces} pieces of order {request.ref_x.order}, "
             f"the planner was built for {layout.pieces} of order {layout.order} (use the same HorizonConfig)"
         )
-    knots = request.ref_x.knots
-    dropped = max(len(request.obstacles) - slots, 0)
-    stage_obstacles, mask = stage_parabolas(request, sigma, slots, window)
+    env: AccelerationEnvelope = request.envelope
+    env_vec = np.concatenate([[env.alpha, env.beta], env.polygon_matrix.T.ravel(), env.polygon_rhs])
+    obstacles, mask = stage_parabolas(request, sigma, layout.slots, window)
     stage_sigma = np.zeros(layout.steps) if sigma is None else np.asarray(sigma)[1:]
     stage_xy = None if positions is None else np.asarray(positions)[1:]
     normals, lower, upper = road_corridor(request, stage_sigma, road_inset, stage_xy)
-    params = np.concatenate(
+    return StageData(
+        x0=initial_state(request, model),
+        v_max=np.full(layout.steps, request.v_max) if v_max is None else np.asarray(v_max),
+        envelope=env_vec,
+        obstacles=obstacles,
+        mask=mask,
+        road=np.column_stack([normals, lower, upper]),
+        dropped=max(len(request.obstacles) - layout.slots, 0),
+    )
+
+
+def pack_parameters(request: PlanRequest, data: StageData) -> np.ndarray:
+    """The parameter vector of :func:`build_problem` (the whole reference) for ``request``."""
+    return np.concatenate(
         [
-            x0,
-            v_max if v_max is not None else np.full(layout.steps, request.v_max),
-            env_vec,
-            knots,
+            data.x0,
+            data.v_max,
+            data.envelope,
+            request.ref_x.knots,
             request.ref_x.coeffs.ravel(),
             request.ref_y.coeffs.ravel(),
-            stage_obstacles.ravel(),
-            mask.ravel(),
-            np.column_stack([normals, lower, upper]).ravel(),
+            data.obstacles.ravel(),
+            data.mask.ravel(),
+            data.road.ravel(),
         ]
     )
-    return params, dropped

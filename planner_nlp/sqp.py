@@ -1,14 +1,20 @@
 """A Gauss-Newton SQP with full steps: the real-time iteration scheme of ACADO.
 
-The MPC cost is a sum of squares |r(w)|^2 (:func:`planner_nlp.problem.build_problem`), so
+The MPC cost is a sum of squares |r(w)|^2 (:func:`planner_nlp.problem.stage_terms`), so
 its Gauss-Newton Hessian 2 J_r^T J_r is positive semidefinite and needs no constraint
 curvature: every QP is convex, whatever the iterate. Each iteration linearizes the
-constraints, solves the QP with a CasADi conic solver (the planner's default is qpOASES,
-warm-started with the previous active set) and takes the full step, as ACADO's real-time iterations do; a
-small diagonal term (``regularization``) keeps the QP strictly convex in the directions the
-cost does not see. CasADi's own ``sqpmethod`` uses the exact Hessian with a line search:
-measured on the paper's path it needed 20 iterations where this needs 5 (README
-"planner_nlp").
+constraints, solves the QP with a CasADi conic solver and takes the full step, as ACADO's
+real-time iterations do; a small diagonal term (the stage functions' regularization) keeps
+the QP strictly convex in the directions the cost does not see. CasADi's own ``sqpmethod``
+uses the exact Hessian with a line search: measured on the paper's path it needed 20
+iterations where this needs 5 (README "planner_nlp").
+
+The QP data come from the per-stage functions (:mod:`planner_nlp.stage`), with each stage's
+reference piece chosen again at every iterate (:class:`planner_nlp.stage.StageParameters`),
+so every QP is the whole-reference NLP's. All functions are evaluated through CasADi's
+buffer interface on numpy arrays bound once (:class:`Buffered`): a call costs a few
+microseconds instead of the ~50 us of a Python call with conversions (measured), and the QP
+reads the Hessian and constraint Jacobian where ``qp_data`` wrote them.
 """
 
 from __future__ import annotations
@@ -23,11 +29,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from planner_nlp.stage import StageParameters
+
 
 @contextlib.contextmanager
 def _quiet_stdout() -> Iterator[None]:
-    """Silence C-level stdout: qpOASES prints its licence banner when created and an error
-    cascade on a failed QP, whatever its printLevel. A failed QP is reported in the result."""
+    """Silence C-level stdout: qpOASES prints its licence banner when created."""
     sys.stdout.flush()
     saved = os.dup(1)
     with open(os.devnull, "w") as devnull:
@@ -37,6 +44,35 @@ def _quiet_stdout() -> Iterator[None]:
         finally:
             os.dup2(saved, 1)
             os.close(saved)
+
+
+_QP_INPUTS = ("lba", "uba", "lbx", "ubx", "lam_x0", "lam_a0")  # written by the SQP
+
+
+class Buffered:
+    """A CasADi function evaluated in place: each input and output is a numpy array (its
+    nonzeros, column-major) bound to the function once. Write the inputs in place
+    (``array[...] = ...``), call, read the outputs. ``shared`` gives arrays to bind instead of
+    new ones, by input or output name (one function's output as another's input)."""
+
+    def __init__(self, function: ca.Function, shared: dict[str, np.ndarray] | None = None):
+        shared = shared or {}
+        self.function = function
+        self._buffer, self._evaluate = function.buffer()
+        self.arrays: dict[str, np.ndarray] = {}
+        for i, name in enumerate(function.name_in()):
+            self.arrays[name] = shared.get(name, np.zeros(function.nnz_in(i)))
+            self._buffer.set_arg(i, memoryview(self.arrays[name]))
+        for i, name in enumerate(function.name_out()):
+            self.arrays[name] = shared.get(name, np.zeros(function.nnz_out(i)))
+            self._buffer.set_res(i, memoryview(self.arrays[name]))
+
+    def __call__(self) -> None:
+        self._evaluate()
+
+    def succeeded(self) -> bool:
+        """The last call's ``success`` statistic (conic solvers)."""
+        return bool(self._buffer.stats().get("success", False))
 
 
 @dataclass(frozen=True)
@@ -53,89 +89,101 @@ class SqpResult:
 
 
 class GaussNewtonSqp:
-    """Built once from symbols w, p, residual r(w, p) and constraints g(w, p)."""
+    """Built once from the per-stage functions ``rollout`` and ``qp_data``
+    (:class:`planner_nlp.stage.StageFunctions`, compiled or not) and their constants c."""
 
     def __init__(
         self,
-        w: ca.SX,
-        p: ca.SX,
-        residual: ca.SX,
-        g: ca.SX,
+        functions: dict[str, ca.Function],
+        constants: np.ndarray,
         qp_solvers: tuple[tuple[str, dict], ...] = (("qpoases", {}),),
-        regularization: float = 1e-6,
     ):
-        jac_r = ca.jacobian(residual, w)
-        hessian = 2 * ca.mtimes(jac_r.T, jac_r) + regularization * ca.SX.eye(w.numel())
-        gradient = 2 * ca.mtimes(jac_r.T, residual)
-        jac_g = ca.jacobian(g, w)
-        self._qp_data = ca.Function("qp_data", [w, p], [hessian, gradient, jac_g, g])
+        qp_data = functions["qp_data"]
+        self.n_w, self.n_g = qp_data.nnz_in(1), qp_data.nnz_out(3)
+        self._rollout = Buffered(functions["rollout"])
+        self._qp_data = Buffered(
+            qp_data, {"x0": self._rollout.arrays["x0"], "w": self._rollout.arrays["w"]}
+        )
+        self._rollout.arrays["c"][:] = constants
+        self._qp_data.arrays["c"][:] = constants
+        nx = functions["rollout"].size1_out(0)
+        self._states = self._rollout.arrays["states"].reshape(-1, nx)  # (K+1, nx), a view
+        self._pattern = {"h": qp_data.sparsity_out(0), "a": qp_data.sparsity_out(2)}
         # The first solver is tried first; the next ones only when a QP fails (qpOASES stops on
         # degenerate QPs, e.g. "TQ factorisation", where DAQP still solves them).
-        self._pattern = {"h": hessian.sparsity(), "a": jac_g.sparsity()}
         self._qp_solvers = qp_solvers
         self.forget_memory()
-        self.n_w, self.n_g = w.numel(), g.numel()
 
     def forget_memory(self) -> None:
         """New QP solvers, as built: the next solve starts without the active set the last
         one left (qpOASES hot-starts from it)."""
+        data = self._qp_data.arrays
+        shared = {"h": data["hessian"], "g": data["gradient"], "a": data["jacobian_g"]}
+        self._qps = []
         with _quiet_stdout():
-            self._qps = [
-                ca.conic(f"qp_{name}", name, self._pattern, options)
-                for name, options in self._qp_solvers
-            ]
+            for name, options in self._qp_solvers:
+                conic = ca.conic(f"qp_{name}", name, self._pattern, options)
+                self._qps.append(Buffered(conic, shared))
+                # The next solvers read the same bounds and multipliers.
+                shared = {**shared, **{k: self._qps[0].arrays[k] for k in _QP_INPUTS}}
+
+    def states(self, x0: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The states (K+1, nx) that x0 (nx,) and w give (eq. 11b)."""
+        self._rollout.arrays["x0"][:] = x0
+        self._rollout.arrays["w"][:] = w
+        self._rollout()
+        return self._states.copy()
 
     def solve(
         self,
-        w0,
-        p,
-        lbx,
-        ubx,
-        lbg,
-        ubg,
-        lam_g0=None,
-        lam_x0=None,
+        w0: np.ndarray,
+        x0: np.ndarray,
+        parameters: StageParameters,
+        lbx: np.ndarray,
+        ubx: np.ndarray,
+        lbg: np.ndarray,
+        ubg: np.ndarray,
         max_iterations: int = 5,
         tolerance: float = 1e-8,
     ) -> SqpResult:
         """Up to ``max_iterations`` full Gauss-Newton steps from w0; stops early when the step
-        is below ``tolerance`` (infinity norm)."""
-        w = np.array(w0, dtype=float)
-        lam_g = np.zeros(self.n_g) if lam_g0 is None else np.array(lam_g0, dtype=float)
-        lam_x = np.zeros(self.n_w) if lam_x0 is None else np.array(lam_x0, dtype=float)
+        is below ``tolerance`` (infinity norm). ``parameters`` are the solve's per-stage
+        parameters; their reference pieces are chosen again at every iterate."""
+        w, data = self._rollout.arrays["w"], self._qp_data.arrays
+        self._rollout.arrays["x0"][:] = x0
+        w[:] = w0
+        qp = self._qps[0].arrays
+        qp["lam_x0"][:] = 0.0
+        qp["lam_a0"][:] = 0.0
         qp_time, step_norm, status = 0.0, np.inf, "max_iterations"
         iterations = 0
+        lam_g, lam_x = np.zeros(self.n_g), np.zeros(self.n_w)
         for iterations in range(1, max_iterations + 1):  # noqa: B007 - the count is returned
-            h, grad, a, g = self._qp_data(w, p)
-            g = np.asarray(g).ravel()
+            self._rollout()
+            parameters.select(self._states)
+            data["P"][:] = parameters.matrix.ravel()
+            self._qp_data()
+            qp["lbx"][:] = lbx - w
+            qp["ubx"][:] = ubx - w
+            qp["lba"][:] = lbg - data["g"]
+            qp["uba"][:] = ubg - data["g"]
             start = time.perf_counter()
-            for qp in self._qps:
-                with _quiet_stdout():
-                    sol = qp(
-                        h=h,
-                        g=grad,
-                        a=a,
-                        lbx=lbx - w,
-                        ubx=ubx - w,
-                        lba=lbg - g,
-                        uba=ubg - g,
-                        x0=np.zeros(self.n_w),
-                        lam_x0=lam_x,
-                        lam_a0=lam_g,
-                    )
-                solved = bool(qp.stats().get("success", False))
+            for solver in self._qps:
+                solver()
+                solved = solver.succeeded()
                 if solved:
                     break
             qp_time += time.perf_counter() - start
             if not solved:
                 status = "qp_failed"
                 break
-            step = np.asarray(sol["x"]).ravel()
-            w = w + step
-            lam_g = np.asarray(sol["lam_a"]).ravel()
-            lam_x = np.asarray(sol["lam_x"]).ravel()
+            step = solver.arrays["x"]
+            w += step
+            lam_g, lam_x = solver.arrays["lam_a"].copy(), solver.arrays["lam_x"].copy()
+            qp["lam_a0"][:] = lam_g
+            qp["lam_x0"][:] = lam_x
             step_norm = float(np.max(np.abs(step)))
             if step_norm < tolerance:
                 status = "converged"
                 break
-        return SqpResult(w, lam_g, lam_x, iterations, status, step_norm, qp_time)
+        return SqpResult(w.copy(), lam_g, lam_x, iterations, status, step_norm, qp_time)
