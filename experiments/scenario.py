@@ -278,8 +278,9 @@ def commonroad_support(source: str):
         if not (err.name or "").startswith("commonroad"):
             raise
         raise ScenarioError(
-            f"{source}: CommonRoad files need the commonroad extra: pip install -e '.[commonroad]' "
-            f"(missing module {err.name!r})"
+            f"{source}: CommonRoad files need the packages of the commonroad extra "
+            "(pyproject.toml), installed after nearlimit in a pip call of their own: README "
+            f'"CommonRoad" (missing module {err.name!r})'
         ) from None
     return commonroad_scenario
 

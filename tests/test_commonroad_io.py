@@ -30,7 +30,7 @@ DT = 0.1  # s, the exported time step (the closed loop's replanning period)
 needs_commonroad = pytest.mark.skipif(
     importlib.util.find_spec("commonroad") is None
     or importlib.util.find_spec("commonroad_route_planner") is None,
-    reason="the commonroad extra is not installed: pip install -e '.[commonroad]'",
+    reason='the commonroad extra\'s packages are not installed (README "CommonRoad")',
 )
 
 
@@ -85,17 +85,16 @@ def test_without_the_extra_commonroad_files_say_what_to_install_and_the_rest_wor
     monkeypatch.delattr(experiments, "commonroad_scenario", raising=False)
     xml = tmp_path / "road.xml"
     xml.write_text(HANDWRITTEN.read_text())
-    with pytest.raises(
-        ScenarioError, match=r"needs? the commonroad extra: pip install -e '\.\[commonroad\]'"
-    ):
+    install = "need the packages of the commonroad extra (pyproject.toml), installed after nearlimit in a pip call of their own"
+    with pytest.raises(ScenarioError, match=re.escape(install)):
         load_scenario(xml)
     out = tmp_path / "out.xml"
     assert main(["scenario", "export", "paper-lap", "--commonroad", str(out)]) == 2
-    assert "pip install -e '.[commonroad]'" in capsys.readouterr().err
+    assert install in capsys.readouterr().err
     assert not out.exists()
     run = ["run", str(xml), "--planner", "qss-tracker", "--time-limit", "1", "--out", str(tmp_path)]
     assert main(run) == 2
-    assert "pip install -e '.[commonroad]'" in capsys.readouterr().err
+    assert install in capsys.readouterr().err
     assert len(load_scenario("paper-obstacles").obstacles) == 6  # TOML scenarios need nothing
 
 
@@ -107,7 +106,7 @@ def exported(tmp_path_factory):
     """(scenario, file) for paper-obstacles and a random scenario with moving obstacles,
     written by `nearlimit scenario export`."""
     if importlib.util.find_spec("commonroad") is None:
-        pytest.skip("the commonroad extra is not installed: pip install -e '.[commonroad]'")
+        pytest.skip('the commonroad extra\'s packages are not installed (README "CommonRoad")')
     folder = tmp_path_factory.mktemp("commonroad")
     random_toml = folder / "random-7-moving.toml"
     from experiments.random_scenario import write_scenario_toml
