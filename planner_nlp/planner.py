@@ -94,12 +94,12 @@ class NlpSettings:
 
 
 def _interp_rows(rows: np.ndarray, shift: float) -> np.ndarray:
-    """Rows (n, m) resampled at index + shift (linear, held at the last row)."""
+    """Rows (n, m) resampled at index + shift >= 0 (linear, held at the last row)."""
     n = rows.shape[0]
-    index = np.clip(np.arange(n) + shift, 0, n - 1)
-    return np.array(
-        [np.interp(index, np.arange(n), rows[:, j]) for j in range(rows.shape[1])]
-    ).T.reshape(rows.shape)
+    index = np.minimum(np.arange(n) + shift, n - 1)
+    below = np.minimum(index.astype(int), n - 2) if n > 1 else np.zeros(n, dtype=int)
+    fraction = (index - below)[:, None]
+    return rows[below] + fraction * (rows[np.minimum(below + 1, n - 1)] - rows[below])
 
 
 class NlpPlanner:
@@ -262,10 +262,12 @@ class NlpPlanner:
         return states, residuals, self._values.arrays["g"].copy()
 
     def _cost_terms(self, residuals: np.ndarray) -> dict[str, float]:
-        """The named cost terms, sums of the squared residuals (K, n_r) of each."""
-        rows = {name: [i] for i, name in enumerate(RESIDUALS[:-1])}
-        rows["control"] = list(range(len(RESIDUALS) - 1, residuals.shape[1]))
-        return {name: float(np.sum(residuals[:, rows[name]] ** 2)) for name in RESIDUALS}
+        """The named cost terms, sums of the squared residuals (K, n_r) of each (the last,
+        ``control``, has nu residuals per stage)."""
+        squares = np.einsum("ki,ki->i", residuals, residuals).tolist()
+        last = len(RESIDUALS) - 1
+        terms = dict(zip(RESIDUALS[:last], squares[:last], strict=True))
+        return {**terms, "control": sum(squares[last:])}
 
     # ------------------------------------------------------------------ initial guesses
     def _slacks_for(
@@ -290,7 +292,7 @@ class NlpPlanner:
         )
 
     def _shifted_guess(self, request: PlanRequest) -> dict | None:
-        """The previous solution shifted to the new request's time (primal and dual)."""
+        """The previous solution shifted to the new request's time (primal, and dual for IPOPT)."""
         warm = self._warm
         if warm is None:
             return None
@@ -299,6 +301,10 @@ class NlpPlanner:
             return None
         controls, slacks = self.layout.split_w(warm["w"])
         w = self.layout.join_w(_interp_rows(controls, shift), _interp_rows(slacks, shift))
+        if self.mode == "realtime":
+            # Multipliers carry over between the iterations of one real-time solve, not across
+            # solves: interpolated multipliers misled qpOASES' active-set hot start (measured).
+            return {"x0": w}
         lam_controls, lam_slacks = self.layout.split_w(warm["lam_x"])
         lam_x = self.layout.join_w(
             _interp_rows(lam_controls, shift), _interp_rows(lam_slacks, shift)
@@ -391,8 +397,6 @@ class NlpPlanner:
                     call_time,
                 )
             else:
-                # Multipliers carry over between the iterations of one solve, not across solves:
-                # interpolated multipliers misled qpOASES' active-set hot start (measured).
                 result = self._sqp.solve(
                     guess["x0"],
                     x0,

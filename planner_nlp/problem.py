@@ -203,8 +203,7 @@ def build_problem(
     car: CarGeometry,
 ):
     """The NLP {x, p, f, g} over the whole reference, the cost's residual vector
-    (f = |residual|^2), the layout, the named cost terms and the state trajectory (K+1, nx)
-    (CasADi Functions of w and p)."""
+    (f = |residual|^2, grouped by term in the order of ``RESIDUALS``) and the layout."""
     layout = make_layout(model, steps, pieces, order, slots)
     nx, nu = layout.nx, layout.nu
     w = ca.SX.sym("w", layout.n_w)
@@ -258,15 +257,9 @@ def build_problem(
         g_road.append(road_rows)
     # The cost is a sum of squares: the Gauss-Newton SQP (planner_nlp.sqp) uses the residuals.
     residual = ca.vertcat(*(ca.vertcat(*r) for r in residuals.values()))
-    terms = {name: ca.sumsqr(ca.vertcat(*r)) for name, r in residuals.items()}
-    cost = ca.sumsqr(residual)
     g = ca.vertcat(*(ca.vertcat(*block) for block in (g_env, g_obs, g_road)))
-    nlp = {"x": w, "p": params, "f": cost, "g": g}
-    cost_terms = ca.Function(
-        "cost_terms", [w, params], [terms[n] for n in terms], ["w", "p"], list(terms)
-    )
-    trajectory = ca.Function("states", [w, params], [ca.horzcat(*states).T], ["w", "p"], ["states"])
-    return nlp, residual, layout, cost_terms, trajectory
+    nlp = {"x": w, "p": params, "f": ca.sumsqr(residual), "g": g}
+    return nlp, residual, layout
 
 
 @dataclass(frozen=True)

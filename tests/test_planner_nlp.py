@@ -2,11 +2,13 @@
 
 from dataclasses import replace
 
+import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from nearlimit.car import CarGeometry
 from nearlimit.cost import MpcWeights
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
@@ -15,6 +17,10 @@ from nearlimit.obstacles import CircleObstacle, footprint_clearance, place_obsta
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from nearlimit.planning import DI
 from planner_nlp import NlpPlanner, NlpSettings
+from planner_nlp.compiled import CACHE_ENV, compiled
+from planner_nlp.problem import build_problem, make_layout, pack_parameters, stage_data
+from planner_nlp.sqp import GaussNewtonSqp
+from planner_nlp.stage import StageParameters, build_stage_functions, constants
 
 ENV = identified_envelope()
 PAPER = paper_path()
@@ -230,3 +236,163 @@ def test_failed_solve_falls_back_and_resets_the_warm_start():
     assert second.fallback and second.t[0] == pytest.approx(0.1)
     # The previous (braking) plan, shifted by 0.1 s.
     assert second.speed[0] == pytest.approx(first.sample(0.1)[2])
+
+
+# ---------------------------------------------------------------- the per-stage form (issue 16)
+def _whole_and_stage(model, request, sigma):
+    """The whole-reference NLP's residuals, constraints and their Jacobians as one CasADi
+    function of (w, p), and the per-stage functions the real-time planner runs (compiled as
+    it uses them), with the request's per-stage data at the predicted arc lengths ``sigma``."""
+    layout = make_layout(model, request.steps, 48, 3, 4)
+    nlp, residual, _ = build_problem(
+        model, request.steps, request.step, ENV.gamma, MpcWeights(), 48, 3, 4, CarGeometry()
+    )
+    whole = ca.Function(
+        "whole",
+        [nlp["x"], nlp["p"]],
+        [residual, ca.jacobian(residual, nlp["x"]), nlp["g"], ca.jacobian(nlp["g"], nlp["x"])],
+    )
+    functions = compiled(
+        f"nlp_{'di' if model == 'double-integrator' else 'kb'}_k15_o3_s4",
+        build_stage_functions(model, layout).all(),
+    )
+    data = stage_data(request, layout, model, sigma, 15.0, None, 1.105, None)
+    return layout, whole, functions, data
+
+
+@pytest.mark.parametrize("model", ["double-integrator", "kinematic-bicycle"])
+def test_per_stage_functions_equal_the_whole_reference_nlp(model):
+    """At any iterate, each stage on its own reference piece gives the whole NLP's residuals,
+    constraints, Jacobians, Gauss-Newton Hessian and gradient: at 30 m/s the horizon's states
+    run over more than 30 of the 48 spline pieces, each stage on its own (checked), with an
+    obstacle in view and
+    the road's corridor, at random controls (a wrong piece moves p_X by metres)."""
+    obstacle = place_obstacle(CircleObstacle(*PAPER.position(300.0), 1.0), PAPER)
+    request = prepare_request(
+        np.concatenate([PAPER.position(260.0), [float(PAPER.heading_at(260.0)), 30.0, 0, 0]]),
+        PAPER,
+        ENV,
+        1.0,
+        obstacles=(obstacle,),
+        s_hint=260.0,
+        road_half_width=5.0,
+    )
+    rng = np.random.default_rng(7)
+    layout, whole, functions, data = _whole_and_stage(model, request, np.linspace(0, 90, 16))
+    x0 = data.x0
+    c = constants(request.step, ENV.gamma, CarGeometry(), MpcWeights(), 1e-6)
+    s_index = DI.S if model == "double-integrator" else 4
+    for _ in range(4):
+        w = rng.normal(0.0, 1.0, layout.n_w) * np.tile([2.0, 0.05], layout.n_w // 2)
+        r0, jr0, g0, jg0 = (np.asarray(v) for v in whole(w, pack_parameters(request, data)))
+        states = np.asarray(functions["rollout"](x0, w, c))
+        pieces = request.ref_x.piece_index(states[s_index, 1:])
+        assert len(set(pieces)) == request.steps and pieces[-1] - pieces[0] > 30
+        parameters = StageParameters(layout, data, request, s_index)
+        parameters.select(states.T)
+        residuals, g = (np.asarray(v) for v in functions["values"](x0, w, parameters.matrix.T, c))
+        hessian, gradient, jac_g, g_qp = (
+            np.asarray(v) for v in functions["qp_data"](x0, w, parameters.matrix.T, c)
+        )
+        # The whole NLP's residuals are grouped by term over the stages; the stages' by stage.
+        by_term = np.concatenate([*residuals[:5], residuals[5:].T.ravel()])
+        assert by_term == pytest.approx(r0.ravel(), abs=1e-9)
+        assert g.ravel() == pytest.approx(g0.ravel(), abs=1e-9)
+        assert g_qp.ravel() == pytest.approx(g0.ravel(), abs=1e-9)
+        assert np.max(np.abs(jac_g - jg0)) <= 1e-9 * max(1.0, np.max(np.abs(jg0)))
+        h0 = 2 * jr0.T @ jr0 + 1e-6 * np.eye(layout.n_w)
+        assert np.max(np.abs(hessian - h0)) <= 1e-9 * np.max(np.abs(h0))
+        assert gradient.ravel() == pytest.approx(2 * jr0.T @ r0.ravel(), rel=1e-9, abs=1e-9)
+
+
+def _whole_reference_sqp(whole, params, w, lbx, ubx, lbg, ubg, iterations):
+    """The real-time scheme on the whole-reference NLP, written out as the reference: full
+    Gauss-Newton steps, H = 2 J_r^T J_r + 1e-6 I, QPs by DAQP (CasADi's plain call)."""
+    qp = None
+    for _ in range(iterations):
+        r, jr, g, jg = (np.asarray(v) for v in whole(w, params))
+        hessian = ca.DM(2 * jr.T @ jr + 1e-6 * np.eye(w.size))
+        jac_g = ca.DM(jg)
+        qp = qp or ca.conic("ref", "daqp", {"h": hessian.sparsity(), "a": jac_g.sparsity()})
+        g = g.ravel()
+        step = qp(
+            h=hessian,
+            g=2 * jr.T @ r.ravel(),
+            a=jac_g,
+            lbx=lbx - w,
+            ubx=ubx - w,
+            lba=lbg - g,
+            uba=ubg - g,
+        )["x"]
+        w = w + np.asarray(step).ravel()
+    return w
+
+
+@pytest.mark.parametrize("s, speed", [(100.0, 12.0), (260.0, 30.0)])
+def test_per_stage_sqp_takes_the_whole_reference_nlps_steps(planners, s, speed):
+    """The per-stage SQP (pieces chosen again at every iterate) takes the same steps as the
+    same scheme on the whole-reference NLP, from the converged plan's neighbourhood (its
+    controls perturbed) with an obstacle on the path and the road's corridor: 5 and 12
+    iterations agree to 1e-7. At 30 m/s the states run over 25 of the 48 spline pieces and the
+    iterates move across piece boundaries (checked)."""
+    obstacle = place_obstacle(CircleObstacle(*PAPER.position(s + 40.0), 1.0), PAPER)
+    xy = PAPER.position(s)
+    request = prepare_request(
+        [xy[0], xy[1], float(PAPER.heading_at(s)), speed, 0.0, 0.0],
+        PAPER,
+        ENV,
+        1.0,
+        obstacles=(obstacle,),
+        s_hint=s,
+        road_half_width=5.0,
+    )
+    converged = planners["converged"]
+    converged.reset()
+    reference = converged.plan(request)
+    model = "double-integrator"
+    layout, whole, functions, data = _whole_and_stage(model, request, reference.sigma)
+    c = constants(request.step, ENV.gamma, CarGeometry(), MpcWeights(), 1e-6)
+    sqp = GaussNewtonSqp(functions, c, (("daqp", {"error_on_fail": False}),))
+    planner = planners["realtime"]
+    lbx, ubx = planner._variable_bounds(request)
+    lbg, ubg = planner._lbg, planner._ubg
+    rng = np.random.default_rng(3)
+    controls = reference.controls + rng.normal(0.0, 0.3, reference.controls.shape)
+    w0 = layout.join_w(controls, np.zeros((layout.steps, 2)) + 0.1)
+    first = request.ref_x.piece_index(sqp.states(data.x0, w0)[1:, DI.S])
+    for iterations in (5, 12):
+        parameters = StageParameters(layout, data, request, DI.S)
+        result = sqp.solve(w0, data.x0, parameters, lbx, ubx, lbg, ubg, iterations, tolerance=0.0)
+        expected = _whole_reference_sqp(
+            whole, pack_parameters(request, data), w0, lbx, ubx, lbg, ubg, iterations
+        )
+        assert result.iterations == iterations and result.status == "max_iterations"
+        assert result.w == pytest.approx(expected, abs=1e-7)
+    last = request.ref_x.piece_index(sqp.states(data.x0, result.w)[1:, DI.S])
+    assert np.any(first != last)  # some stage ended on another piece than it started on
+    if speed > 20.0:
+        assert last[-1] - last[0] >= 20
+
+
+def test_compiled_functions_are_cached_and_fall_back_without_a_compiler(
+    monkeypatch, tmp_path, caplog
+):
+    """A compiled library is written once under $NEARLIMIT_CACHE_DIR/planner_nlp and loaded
+    from there afterwards (not rebuilt); without a C compiler the functions run on CasADi's
+    virtual machine, with a warning, and give the same values."""
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    square = ca.Function("square_sum", [x], [ca.sumsqr(x) + 3 * x[0]], ["x"], ["y"])
+    first = compiled("nlp_test_cache", (square,))
+    libraries = list((tmp_path / "planner_nlp").glob("nlp_test_cache_*.so"))
+    assert len(libraries) == 1 and first["square_sum"].is_a("External")
+    stamp = libraries[0].stat().st_mtime_ns
+    again = compiled("nlp_test_cache", (square,))
+    assert libraries[0].stat().st_mtime_ns == stamp
+    assert float(again["square_sum"](np.array([1.0, 2.0]))) == pytest.approx(8.0, abs=1e-12)
+    monkeypatch.setattr("planner_nlp.compiled.c_compiler", lambda: None)
+    with caplog.at_level("WARNING", logger="planner_nlp.compiled"):
+        fallback = compiled("nlp_test_cache", (square,))
+    assert not fallback["square_sum"].is_a("External")
+    assert "virtual machine" in caplog.text
+    assert float(fallback["square_sum"](np.array([1.0, 2.0]))) == pytest.approx(8.0, abs=1e-12)
