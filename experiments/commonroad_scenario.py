@@ -63,8 +63,8 @@ def export_commonroad(scenario: Scenario, path: str | Path) -> None:
 
     Lanelets: the reference path cut into equal pieces of at most ``LANELET_LENGTH`` m, each
     a lanelet whose centre vertices are the path's own samples (``ReferencePath.s``, every
-    0.05 m or less) and whose left and right bounds are the path offset by ``half_width``; each is its
-    neighbour's predecessor or successor. Obstacles: a static circle is a StaticObstacle with
+    0.05 m or less) and whose left and right bounds are the path offset by ``half_width``;
+    each is its neighbour's predecessor or successor. Obstacles: a static circle is a StaticObstacle with
     a Circle shape; a moving one a DynamicObstacle with a Circle shape and its predicted
     trajectory (position, orientation and speed of the centre every ``TIME_STEP`` s) over the
     run's time limit plus one planning horizon. The planning problem: the start state (the
@@ -103,9 +103,12 @@ def export_commonroad(scenario: Scenario, path: str | Path) -> None:
     # Written beside the target and moved over it: the writer prints when it replaces a file.
     path = Path(path)
     partial = path.with_name(f".{path.name}.partial")
-    partial.unlink(missing_ok=True)
-    writer.write_to_file(str(partial), OverwriteExistingFile.ALWAYS, check_validity=True)
-    partial.replace(path)
+    try:
+        partial.unlink(missing_ok=True)
+        writer.write_to_file(str(partial), OverwriteExistingFile.ALWAYS, check_validity=True)
+        partial.replace(path)
+    except OSError as err:
+        raise ScenarioError(f"{path}: cannot write the CommonRoad file: {err.strerror}") from None
 
 
 def _map_name(name: str) -> str:

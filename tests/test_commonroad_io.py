@@ -415,6 +415,15 @@ def test_a_scenario_that_cannot_be_used_gets_an_error_naming_what_is_missing(tmp
 
 
 @needs_commonroad
+def test_an_export_to_a_missing_folder_says_so(tmp_path, capsys):
+    target = tmp_path / "no-such-folder" / "out.xml"
+    assert main(["scenario", "export", "paper-lap", "--commonroad", str(target)]) == 2
+    assert f"{target}: cannot write the CommonRoad file: No such file or directory" in (
+        capsys.readouterr().err
+    )
+
+
+@needs_commonroad
 def test_a_route_that_needs_a_lane_change_is_refused(tmp_path):
     # A second lane left of the first (bounds y = 4 and 8); the goal on it, the start on lane 1.
     text = HANDWRITTEN.read_text()
