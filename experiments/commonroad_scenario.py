@@ -56,6 +56,7 @@ SAMPLE_SPACING = 0.05  # m, at most, between an imported path's samples (as near
 FOLD_TURN = np.radians(120.0)  # rad, a centre line turning more at one vertex folds back
 START_OFFSET_LIMIT = 0.5  # m, the imported start position at most this far from the centre line
 START_HEADING_LIMIT = 0.1  # rad, the imported start orientation at most this far from it
+START_ROTATION_LIMIT = 0.01  # rad/s and rad: the imported start's yaw rate and slip angle, at most
 
 
 def export_commonroad(scenario: Scenario, path: str | Path) -> None:
@@ -214,7 +215,9 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
     :func:`_polyline_path`) from the initial position's closest point to the goal position's
     (the route's end without one). The initial state must lie within ``START_OFFSET_LIMIT`` m of the
     centre line and ``START_HEADING_LIMIT`` rad of its direction (the run starts on the
-    reference); its velocity is the start speed. ``half_width`` is the smallest distance from
+    reference), with a yaw rate and a slip angle of at most ``START_ROTATION_LIMIT`` (it
+    starts rolling straight; its acceleration is not a state and is not read); its velocity
+    is the start speed. ``half_width`` is the smallest distance from
     the path's samples to either bound of the route's lanelets, to the millimetre. ``duration`` is
     the latest time a goal state allows. Obstacles are circles that cover their shapes
     (:func:`covering_circle`); a dynamic obstacle's trajectory becomes a
@@ -226,9 +229,7 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
     cr, problems = _read(path)
     listed = list(problems.planning_problem_dict.values())
     if len(listed) != 1:
-        ids = "".join(
-            f" ({', '.join(str(p.planning_problem_id) for p in listed)})" if listed else ""
-        )
+        ids = f" ({', '.join(str(p.planning_problem_id) for p in listed)})" if listed else ""
         raise ScenarioError(
             f"{source}: needs exactly one planning problem (nearlimit drives one car), found {len(listed)}{ids}"
         )
@@ -237,6 +238,12 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
     for field in ("position", "orientation", "velocity"):
         if getattr(start, field, None) is None:
             raise ScenarioError(f"{source}: the planning problem's initial state has no {field}")
+    for field in ("yaw_rate", "slip_angle"):
+        value = getattr(start, field, None) or 0.0
+        if not (isinstance(value, int | float) and abs(value) <= START_ROTATION_LIMIT):
+            raise ScenarioError(
+                f"{source}: the initial state's {field} is {value!r}; the run starts rolling straight (at most {START_ROTATION_LIMIT} in rad/s or rad)"
+            )
     reference, half_width = _reference(cr, problem, source)
     start_step = int(start.time_step)
     listed_obstacles = sorted(

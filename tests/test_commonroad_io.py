@@ -397,6 +397,16 @@ def _edits():
             "obstacle 101: its Polygon shape is empty",
         ),
         ("not XML", lambda t: "a text file", "not a readable CommonRoad file"),
+        (
+            "a start that turns",
+            lambda t: t.replace(
+                _planning_problem(t),
+                _planning_problem(t).replace(
+                    "<yawRate>\n        <exact>0.0</exact>", "<yawRate>\n        <exact>0.3</exact>"
+                ),
+            ),
+            "the initial state's yaw_rate is 0.3",
+        ),
     ]
 
 
