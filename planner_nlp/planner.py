@@ -72,10 +72,10 @@ class NlpSettings:
     """How the planner solves (defaults: the paper's iteration caps, our tolerances)."""
 
     max_iterations: int | None = None  # SQP iterations in real-time mode (None: 5 DI / 6 bicycle)
-    qp_solver: str = (
-        "qpoases"  # QP solver of the real-time SQP (a CasADi conic plugin; README "planner_nlp")
-    )
-    backup_qp_solvers: tuple[str, ...] = ("daqp",)  # tried in turn when a QP fails
+    # QP solver of the real-time SQP, a CasADi conic plugin: DAQP, chosen by measurement
+    # (README "planner_nlp"); qpOASES when DAQP fails
+    qp_solver: str = "daqp"
+    backup_qp_solvers: tuple[str, ...] = ("qpoases",)  # tried in turn when a QP fails
     sqp_tolerance: float = 1e-6  # real-time SQP stops early below this step (infinity norm)
     ipopt_tolerance: float = 1e-8
     ipopt_max_iterations: int = 300
@@ -181,7 +181,7 @@ class NlpPlanner:
                 (name, _QP_OPTIONS.get(name, {"error_on_fail": False}))
                 for name in (settings.qp_solver, *settings.backup_qp_solvers)
             )
-            self._sqp = GaussNewtonSqp(functions, stage_constants, solvers)
+            self._sqp = GaussNewtonSqp(functions, stage_constants, self.layout, solvers)
         self._lbg, self._ubg = self._constraint_bounds()
         self._previous: Plan | None = None
         self._warm: dict | None = None

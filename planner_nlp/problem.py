@@ -273,6 +273,7 @@ class StageData:
     obstacles: np.ndarray  # (K, slots, 6) parabola coefficients per stage and slot
     mask: np.ndarray  # (K, slots) 1 where stage k sees slot j
     road: np.ndarray  # (K, 4) corridor per stage: unit normal (2), lower, upper (m)
+    road_bounded: bool  # the road has edges (else the corridor is nearlimit.corridor.UNBOUNDED)
     dropped: int  # obstacles beyond the slots, left out
 
 
@@ -324,6 +325,7 @@ def stage_data(
         obstacles=obstacles,
         mask=mask,
         road=np.column_stack([normals, lower, upper]),
+        road_bounded=bool(np.isfinite(request.road_half_width)),
         dropped=max(len(request.obstacles) - layout.slots, 0),
     )
 

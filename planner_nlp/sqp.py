@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from planner_nlp.problem import ROAD_ROWS, SLACKS, Layout
 from planner_nlp.stage import StageParameters
 
 
@@ -46,7 +47,7 @@ def _quiet_stdout() -> Iterator[None]:
             os.close(saved)
 
 
-_QP_INPUTS = ("lba", "uba", "lbx", "ubx", "lam_x0", "lam_a0")  # written by the SQP
+_QP_INPUTS = ("h", "g", "a", "lba", "uba", "lbx", "ubx", "lam_x0", "lam_a0")  # the SQP writes
 
 
 class Buffered:
@@ -88,6 +89,71 @@ class SqpResult:
     qp_time_s: float  # time inside the QP solver, s
 
 
+@dataclass(frozen=True)
+class QpPattern:
+    """Which of the QP's variables and rows a solve can use: the obstacle slots some stage
+    sees, and whether the road has edges. The others are exact duplicates (an unseen slot's
+    row O_tol - 0 p >= 0 is the bound O_tol >= 0; with no slot seen O_tol = 0 at the optimum;
+    on a road without edges the corridor's rows, 1e4 m away, never bind and R_tol = 0), so
+    leaving them out changes no step: measured on the bench's QPs, DAQP then took 76 us
+    instead of 191 (median) and qpOASES 98 instead of 178, the same steps."""
+
+    seen_slots: tuple[bool, ...]
+    road: bool
+
+    def indices(self, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+        """(variables, rows) kept, indices into w and g (:class:`planner_nlp.problem.Layout`)."""
+        steps, nu = layout.steps, layout.nu
+        slack = steps * nu + len(SLACKS) * np.arange(steps)
+        variables = [np.arange(steps * nu)]
+        if any(self.seen_slots):
+            variables.append(slack)
+        # The corridor stays when nothing else would (the bicycle has no envelope rows, and
+        # CasADi's qpOASES wants at least one row).
+        road = self.road or not (layout.n_env or any(self.seen_slots))
+        if road:
+            variables.append(slack + 1)
+        env_rows = steps * layout.n_env
+        obstacle_rows = env_rows + layout.slots * np.arange(steps)
+        rows = [np.arange(env_rows)]
+        rows += [obstacle_rows + j for j, seen in enumerate(self.seen_slots) if seen]
+        if road:
+            start = env_rows + steps * layout.slots
+            rows.append(np.arange(start, start + steps * ROAD_ROWS))
+        return np.sort(np.concatenate(variables)), np.sort(np.concatenate(rows))
+
+
+class _ReducedQp:
+    """The QP of one :class:`QpPattern`: its solvers (the first tried first, the next ones
+    only when it fails), their data arrays, and where those come from in the full QP's."""
+
+    def __init__(
+        self,
+        pattern: dict[str, ca.Sparsity],
+        variables: np.ndarray,
+        rows: np.ndarray,
+        solvers: tuple[tuple[str, dict], ...],
+    ):
+        self.variables, self.rows = variables, rows
+        sparsity = {}
+        self.maps = {}
+        for name, keep_rows in (("h", variables), ("a", rows)):
+            numbered = ca.DM(pattern[name], np.arange(1.0, pattern[name].nnz() + 1.0))
+            sub = numbered[keep_rows.tolist(), variables.tolist()]
+            sparsity[name] = sub.sparsity()
+            self.maps[name] = np.asarray(sub.nonzeros(), dtype=int) - 1
+        self.solvers: list[Buffered] = []
+        shared: dict[str, np.ndarray] = {}
+        with _quiet_stdout():
+            for name, options in solvers:
+                self.solvers.append(
+                    Buffered(ca.conic(f"qp_{name}", name, sparsity, options), shared)
+                )
+                # The next solvers read the same data.
+                shared = {k: self.solvers[0].arrays[k] for k in _QP_INPUTS}
+        self.arrays = self.solvers[0].arrays
+
+
 class GaussNewtonSqp:
     """Built once from the per-stage functions ``rollout`` and ``qp_data``
     (:class:`planner_nlp.stage.StageFunctions`, compiled or not) and their constants c."""
@@ -96,7 +162,8 @@ class GaussNewtonSqp:
         self,
         functions: dict[str, ca.Function],
         constants: np.ndarray,
-        qp_solvers: tuple[tuple[str, dict], ...] = (("qpoases", {}),),
+        layout: Layout,
+        qp_solvers: tuple[tuple[str, dict], ...] = (("daqp", {}),),
     ):
         qp_data = functions["qp_data"]
         self.n_w, self.n_g = qp_data.nnz_in(1), qp_data.nnz_out(3)
@@ -109,23 +176,21 @@ class GaussNewtonSqp:
         nx = functions["rollout"].size1_out(0)
         self._states = self._rollout.arrays["states"].reshape(-1, nx)  # (K+1, nx), a view
         self._pattern = {"h": qp_data.sparsity_out(0), "a": qp_data.sparsity_out(2)}
-        # The first solver is tried first; the next ones only when a QP fails (qpOASES stops on
-        # degenerate QPs, e.g. "TQ factorisation", where DAQP still solves them).
+        self._layout = layout
         self._qp_solvers = qp_solvers
         self.forget_memory()
 
     def forget_memory(self) -> None:
         """New QP solvers, as built: the next solve starts without the active set the last
-        one left (qpOASES hot-starts from it)."""
-        data = self._qp_data.arrays
-        shared = {"h": data["hessian"], "g": data["gradient"], "a": data["jacobian_g"]}
-        self._qps = []
-        with _quiet_stdout():
-            for name, options in self._qp_solvers:
-                conic = ca.conic(f"qp_{name}", name, self._pattern, options)
-                self._qps.append(Buffered(conic, shared))
-                # The next solvers read the same bounds and multipliers.
-                shared = {**shared, **{k: self._qps[0].arrays[k] for k in _QP_INPUTS}}
+        one left (qpOASES hot-starts from it). One set per :class:`QpPattern`, made when a
+        solve first needs it."""
+        self._qps: dict[QpPattern, _ReducedQp] = {}
+
+    def _reduced(self, pattern: QpPattern) -> _ReducedQp:
+        if pattern not in self._qps:
+            variables, rows = pattern.indices(self._layout)
+            self._qps[pattern] = _ReducedQp(self._pattern, variables, rows, self._qp_solvers)
+        return self._qps[pattern]
 
     def states(self, x0: np.ndarray, w: np.ndarray) -> np.ndarray:
         """The states (K+1, nx) that x0 (nx,) and w give (eq. 11b)."""
@@ -148,27 +213,35 @@ class GaussNewtonSqp:
     ) -> SqpResult:
         """Up to ``max_iterations`` full Gauss-Newton steps from w0; stops early when the step
         is below ``tolerance`` (infinity norm). ``parameters`` are the solve's per-stage
-        parameters; their reference pieces are chosen again at every iterate."""
+        parameters; their reference pieces are chosen again at every iterate. The slacks the
+        solve's :class:`QpPattern` leaves out start, and stay, at their optimum 0."""
+        reduced = self._reduced(QpPattern(parameters.seen_slots, parameters.road_bounded))
+        keep, rows = reduced.variables, reduced.rows
         w, data = self._rollout.arrays["w"], self._qp_data.arrays
         self._rollout.arrays["x0"][:] = x0
-        w[:] = w0
-        qp = self._qps[0].arrays
+        w[:] = 0.0
+        w[keep] = w0[keep]
+        qp = reduced.arrays
         qp["lam_x0"][:] = 0.0
         qp["lam_a0"][:] = 0.0
+        lbx, ubx, lbg, ubg = lbx[keep], ubx[keep], lbg[rows], ubg[rows]
         qp_time, step_norm, status = 0.0, np.inf, "max_iterations"
         iterations = 0
-        lam_g, lam_x = np.zeros(self.n_g), np.zeros(self.n_w)
         for iterations in range(1, max_iterations + 1):  # noqa: B007 - the count is returned
             self._rollout()
             parameters.select(self._states)
             data["P"][:] = parameters.matrix.ravel()
             self._qp_data()
-            qp["lbx"][:] = lbx - w
-            qp["ubx"][:] = ubx - w
-            qp["lba"][:] = lbg - data["g"]
-            qp["uba"][:] = ubg - data["g"]
+            g = data["g"][rows]
+            qp["h"][:] = data["hessian"][reduced.maps["h"]]
+            qp["a"][:] = data["jacobian_g"][reduced.maps["a"]]
+            qp["g"][:] = data["gradient"][keep]
+            qp["lbx"][:] = lbx - w[keep]
+            qp["ubx"][:] = ubx - w[keep]
+            qp["lba"][:] = lbg - g
+            qp["uba"][:] = ubg - g
             start = time.perf_counter()
-            for solver in self._qps:
+            for solver in reduced.solvers:
                 solver()
                 solved = solver.succeeded()
                 if solved:
@@ -178,12 +251,13 @@ class GaussNewtonSqp:
                 status = "qp_failed"
                 break
             step = solver.arrays["x"]
-            w += step
-            lam_g, lam_x = solver.arrays["lam_a"].copy(), solver.arrays["lam_x"].copy()
-            qp["lam_a0"][:] = lam_g
-            qp["lam_x0"][:] = lam_x
+            w[keep] += step
+            qp["lam_a0"][:] = solver.arrays["lam_a"]
+            qp["lam_x0"][:] = solver.arrays["lam_x"]
             step_norm = float(np.max(np.abs(step)))
             if step_norm < tolerance:
                 status = "converged"
                 break
+        lam_g, lam_x = np.zeros(self.n_g), np.zeros(self.n_w)
+        lam_g[rows], lam_x[keep] = qp["lam_a0"], qp["lam_x0"]
         return SqpResult(w.copy(), lam_g, lam_x, iterations, status, step_norm, qp_time)

@@ -243,7 +243,9 @@ class StageParameters:
 
     Everything but the reference pieces is fixed for the solve (:class:`StageData`);
     :meth:`select` puts in each stage the piece of p_X and p_Y holding that stage's arc
-    length. ``matrix`` is the array the stage functions read (bound once, updated in place).
+    length. ``matrix`` is the array the stage functions read (bound once, updated in place);
+    ``seen_slots`` says which obstacle slots some stage sees, ``road_bounded`` whether the
+    road has edges.
     """
 
     def __init__(self, layout: Layout, data: StageData, request: PlanRequest, s_index: int):
@@ -258,6 +260,8 @@ class StageParameters:
         rows[:, self._offsets["obstacles"]] = data.obstacles.reshape(layout.steps, -1)
         rows[:, self._offsets["mask"]] = data.mask
         rows[:, self._offsets["road"]] = data.road
+        self.seen_slots = tuple(bool(seen) for seen in data.mask.any(axis=0))
+        self.road_bounded = data.road_bounded
 
     def select(self, states: np.ndarray) -> None:
         """Put in stage k the reference piece holding the arc length of state k + 1;

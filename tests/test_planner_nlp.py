@@ -352,7 +352,7 @@ def test_per_stage_sqp_takes_the_whole_reference_nlps_steps(planners, s, speed):
     model = "double-integrator"
     layout, whole, functions, data = _whole_and_stage(model, request, reference.sigma)
     c = constants(request.step, ENV.gamma, CarGeometry(), MpcWeights(), 1e-6)
-    sqp = GaussNewtonSqp(functions, c, (("daqp", {"error_on_fail": False}),))
+    sqp = GaussNewtonSqp(functions, c, layout, (("daqp", {"error_on_fail": False}),))
     planner = planners["realtime"]
     lbx, ubx = planner._variable_bounds(request)
     lbg, ubg = planner._lbg, planner._ubg
