@@ -118,8 +118,9 @@ def _within(
     ):  # its arc length is known: no search that could take a wrong branch
         s_end = obstacle.along.s + obstacle.along.speed * (time + horizon)
     else:
-        reach = np.hypot(obstacle.vx, obstacle.vy) * (time + horizon) + 25.0
-        s_end, _ = path.project(obstacle.centre_at(time + horizon), s_hint=placed.s, window=reach)
+        end = obstacle.centre_at(time + horizon)  # a constant velocity or a sampled trajectory
+        reach = float(np.hypot(*(end - obstacle.centre_at(time)))) + 25.0
+        s_end, _ = path.project(end, s_hint=placed.s, window=reach)
     return lo <= float(s_end) <= hi or (placed.s - lo) * (float(s_end) - lo) < 0
 
 
