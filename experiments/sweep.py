@@ -22,7 +22,13 @@ from importlib import resources
 from pathlib import Path
 
 from experiments.random_scenario import RandomScenarioError, random_scenario, scenario_toml
-from experiments.scenario import BUILTIN, Scenario, ScenarioError, parse_scenario
+from experiments.scenario import (
+    BUILTIN,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    parse_scenario,
+)
 from experiments.sweep_file import RANDOM_KINDS, Sweep, SweepError
 from experiments.sweep_worker import CellKey, CellTask, run_cell
 from nearlimit import __version__
@@ -44,7 +50,8 @@ class SweepRun:
 
 
 def _scenario_text(spec: str, folder: Path) -> tuple[str, str, str]:
-    """(TOML text, source, default name) of one scenario spec."""
+    """(text, source, default name) of one scenario spec: a TOML file's, or a CommonRoad
+    file's (``.xml``)."""
     kind, _, seed = spec.partition(":")
     if kind in RANDOM_KINDS:
         data = random_scenario(int(seed), moving=RANDOM_KINDS[kind])
@@ -62,8 +69,16 @@ def _scenario_text(spec: str, folder: Path) -> tuple[str, str, str]:
         ) from None
 
 
-def _parsed(text: str, source: str, default_name: str) -> Scenario:
-    """The scenario of a scenario file's text, validated whole (ScenarioError if bad)."""
+def _format(spec: str) -> str:
+    """How a scenario spec's text is read: ``commonroad`` for a ``.xml`` file, else ``toml``."""
+    return "commonroad" if Path(spec).suffix.lower() == ".xml" else "toml"
+
+
+def _parsed(text: str, source: str, default_name: str, folder: Path, spec: str) -> Scenario:
+    """The scenario of a scenario file's text, validated whole (ScenarioError if bad; a
+    CommonRoad file is read from its own file, which names it in errors)."""
+    if _format(spec) == "commonroad":
+        return load_scenario(folder / spec)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -86,7 +101,7 @@ def cell_tasks(sweep: Sweep) -> list[CellTask]:
             text, source, default_name = _scenario_text(spec, sweep.folder)
         except RandomScenarioError as err:
             raise SweepError(f"{sweep.source}: scenarios: {spec}: {err}") from None
-        scenario = _parsed(text, source, default_name)
+        scenario = _parsed(text, source, default_name, sweep.folder, spec)
         for mu in sweep.mu or (scenario.mu,):
             for setup in sweep.setups:
                 for planner in sweep.planners:
@@ -94,6 +109,7 @@ def cell_tasks(sweep: Sweep) -> list[CellTask]:
                     task = CellTask(
                         key,
                         text,
+                        _format(spec),
                         source,
                         default_name,
                         setup.setup,

@@ -16,15 +16,17 @@ depend on which cells its worker ran before. A planner is stateful: threads do n
 from __future__ import annotations
 
 import logging
+import tempfile
 import threading
 import time
 import tomllib
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from closed_loop.car import car_geometry
 from experiments.comparison import run_planner
 from experiments.planners import make_bare_planner
-from experiments.scenario import parse_scenario
+from experiments.scenario import Scenario, commonroad_support, parse_scenario
 from experiments.setup import Setup
 from nearlimit import __version__
 from nearlimit.envelope import AccelerationEnvelope
@@ -49,7 +51,8 @@ class CellTask:
     """One cell, self-contained (module docstring)."""
 
     key: CellKey
-    scenario_toml: str  # the scenario file's text
+    scenario_text: str  # the scenario file's text (TOML, or CommonRoad XML)
+    scenario_format: str  # "toml" or "commonroad"
     scenario_source: str  # where it came from, for error messages
     scenario_default_name: str  # the name of a scenario file without ``name``
     setup: Setup
@@ -112,11 +115,22 @@ def _deadline(task: CellTask, start: float):
     return check
 
 
+def task_scenario(task: CellTask) -> Scenario:
+    """The cell's scenario, read from the text the task carries (a CommonRoad file through a
+    temporary file of the same name: its reader takes a file)."""
+    if task.scenario_format == "commonroad":
+        with tempfile.TemporaryDirectory() as folder:
+            file = Path(folder) / f"{task.scenario_default_name}.xml"
+            file.write_text(task.scenario_text, encoding="utf-8")
+            loader = commonroad_support(task.scenario_source).load_commonroad
+            return loader(file, mu=task.key.mu)
+    data = tomllib.loads(task.scenario_text)
+    return parse_scenario(data, task.scenario_source, task.scenario_default_name)
+
+
 def _run(task: CellTask, start: float) -> dict:
     """The cell's summary fields (raises what the run raises)."""
-    data = tomllib.loads(task.scenario_toml)
-    scenario = parse_scenario(data, task.scenario_source, task.scenario_default_name)
-    scenario = replace(scenario, mu=task.key.mu)
+    scenario = replace(task_scenario(task), mu=task.key.mu)
     _, summary = run_planner(
         scenario,
         task.key.planner,

@@ -214,7 +214,7 @@ def test_seed_ranges_and_random_scenarios_expand_to_cells(tmp_path):
         (s, p) for s in ("random:1", "random:2", "random-moving:2") for p in ("nlp", "scp")
     ]
     assert {t.key.mu for t in tasks} == {1.0}  # no mu: the scenario's own
-    static, moving = (tomllib.loads(tasks[i].scenario_toml)["obstacle"] for i in (2, 4))
+    static, moving = (tomllib.loads(tasks[i].scenario_text)["obstacle"] for i in (2, 4))
     assert not any({"speed", "vx", "vy"} & set(o) for o in static)
     assert any({"speed", "vx", "vy"} & set(o) for o in moving)
 
@@ -272,3 +272,25 @@ def test_the_longest_cells_are_sent_first(tmp_path):
         run_sweep(tasks, tmp_path / "out", client, progress=False, cell_runner=runner)
     order = [row["scenario"] for row in read_rows(tmp_path / "out" / RESULTS)]
     assert order == ["bend.toml", "bend.toml", "straight.toml", "straight.toml"]
+
+
+def test_a_commonroad_file_is_a_sweep_scenario(cluster, tmp_path):
+    """A CommonRoad file in a sweep runs on a worker from the text the task carries: the row
+    is the run of the same file here (at the sweep's mu; CommonRoad has no friction)."""
+    pytest.importorskip("commonroad", reason="needs the commonroad extra's packages")
+    from distributed import Client
+
+    from experiments.commonroad_scenario import export_commonroad
+
+    export_commonroad(load_scenario(_write(tmp_path, "bend.toml", BEND)), tmp_path / "bend.xml")
+    text = 'scenarios = ["bend.xml"]\nmu = [0.8]\nplanners = ["qss-tracker"]\n'
+    tasks = cell_tasks(load_sweep(_write(tmp_path, "sweep.toml", text)))
+    assert [t.scenario_format for t in tasks] == ["commonroad"]
+    with Client(cluster) as client:
+        run_sweep(tasks, tmp_path / "out", client, progress=False)
+    (row,) = read_rows(tmp_path / "out" / RESULTS)
+    assert row["status"] == "ok", row["message"]
+    scenario = replace(load_scenario(tmp_path / "bend.xml"), mu=0.8)
+    _, summary = run_planner(scenario, "qss-tracker")
+    expected = {k: v for k, v in summary.to_dict().items() if k not in TIMING | {"scenario"}}
+    assert {k: row[k] for k in expected} == expected
