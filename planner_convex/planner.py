@@ -8,8 +8,9 @@ p_Y(s) in the tracking cost, the obstacle parabolas (conservative, see
 :mod:`planner_convex.linearize`). Kept exactly, as convex constraints: the friction ellipse
 (a second-order cone), the polygon, a_min <= u_x <= a_max, u_psi = gamma u_y (in the
 dynamics). A proximal term ``trust_weight * (|x - x_bar|^2 + |u - u_bar|^2)`` acts as the
-trust region. The SOCP is one CVXPY problem with Parameters, DPP (asserted), compiled on
-the first solve and re-solved by Clarabel with new values.
+trust region. The SOCP (:mod:`planner_convex.subproblem`) is one CVXPY problem with
+Parameters, DPP (asserted), compiled when the planner is built and re-solved by one Clarabel
+solver updated in place with each iteration's values.
 
 The plan returned is the rollout of the last accepted controls: its dynamics hold exactly;
 the cost reported is the nonlinear problem's. A failed or inaccurate subproblem is never
