@@ -301,7 +301,8 @@ class ProgramData:
             raise RuntimeError("the parameter program's tensor has an unexpected layout")
         self._program = program
         self._A_map = program.reduced_A.reduced_mat.tocsr()
-        self._q_map = program.q.tocsr()  # rows: q, then the objective's constant
+        # rows: q, then the objective's constant (CVXPY before 1.7.3 called it c)
+        self._q_map = (program.q if hasattr(program, "q") else program.c).tocsr()
         self._split = int(indptr[variables])  # values of A, then of b's nonzero rows
         self._A_pattern = (indices[: self._split], indptr[: variables + 1], (rows, variables))
         self._b_rows = indices[self._split :]
