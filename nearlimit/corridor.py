@@ -41,8 +41,7 @@ def project_on_reference(
     sigma = np.asarray(sigma, dtype=float).copy()
     lo, hi = request.fit_window
     for _ in range(iterations):
-        px, py = request.reference(sigma)
-        dx, dy = request.ref_x(sigma, 1), request.ref_y(sigma, 1)
+        px, py, dx, dy = request.reference_with_tangent(sigma)
         step = ((xy[:, 0] - px) * dx + (xy[:, 1] - py) * dy) / np.maximum(dx * dx + dy * dy, 1e-9)
         sigma = np.clip(sigma + step, lo, hi)
     return sigma
@@ -59,10 +58,9 @@ def road_corridor(
     sigma = np.asarray(sigma, dtype=float)
     if xy is not None:
         sigma = project_on_reference(request, sigma, np.asarray(xy, dtype=float))
-    dx, dy = request.ref_x(sigma, 1), request.ref_y(sigma, 1)
+    px, py, dx, dy = request.reference_with_tangent(sigma)
     norm = np.maximum(np.hypot(dx, dy), 1e-9)
     normals = np.column_stack([-dy / norm, dx / norm])
-    px, py = request.reference(sigma)
     centre = normals[:, 0] * px + normals[:, 1] * py
     half = request.road_half_width - inset
     half = UNBOUNDED if not np.isfinite(half) else max(half, 0.0)

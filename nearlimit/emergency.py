@@ -33,8 +33,7 @@ TARGET_OFFSETS = 7  # lateral targets spread across the road
 def reference_frame(request: PlanRequest, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Points (n, 2) m and unit left normals (n, 2) of the request's reference fit at the arc
     lengths ``sigma`` (n,) m."""
-    px, py = request.reference(sigma)
-    dx, dy = request.ref_x(sigma, 1), request.ref_y(sigma, 1)
+    px, py, dx, dy = request.reference_with_tangent(sigma)
     norm = np.maximum(np.hypot(dx, dy), 1e-9)
     return np.column_stack([px, py]), np.column_stack([-dy / norm, dx / norm])
 

@@ -100,6 +100,11 @@ class PlanRequest:
         """(p_X(sigma), p_Y(sigma)), m."""
         return self.ref_x(sigma), self.ref_y(sigma)
 
+    def reference_with_tangent(self, sigma):
+        """(p_X, p_Y, dp_X/dsigma, dp_Y/dsigma) at sigma: m, m and two unitless slopes."""
+        (px, dx), (py, dy) = self.ref_x.with_slope(sigma), self.ref_y.with_slope(sigma)
+        return px, py, dx, dy
+
 
 @dataclass(frozen=True)
 class Plan:

@@ -67,6 +67,19 @@ class PiecewisePolynomial:
             result = result * u + factor * c[..., k]
         return result
 
+    def with_slope(self, sigma) -> tuple[np.ndarray, np.ndarray]:
+        """(p, dp/dsigma) at sigma (any shape), one piece search and one Horner pass for
+        both: the values of ``self(sigma)`` and ``self(sigma, 1)``."""
+        sigma = np.asarray(sigma, dtype=float)
+        j = self.piece_index(sigma)
+        u = sigma - self.knots[j]
+        c = self.coeffs[j]
+        value, slope = c[..., self.order], np.zeros_like(u)
+        for k in range(self.order - 1, -1, -1):
+            slope = slope * u + value
+            value = value * u + c[..., k]
+        return value, slope
+
     @classmethod
     def polynomial(cls, coeffs_lowest_first, start: float, end: float) -> PiecewisePolynomial:
         """One piece on [start, end] in the variable (sigma - start)."""

@@ -91,8 +91,8 @@ def rollout(x0: np.ndarray, controls: np.ndarray, step: float, gamma: float) -> 
 
 def reference_lines(request: PlanRequest, sigma: np.ndarray):
     """(a_x, b_x, a_y, b_y), each (n,): p(s) ~ a + b s around s = sigma."""
-    bx, by = request.ref_x(sigma, 1), request.ref_y(sigma, 1)
-    return request.ref_x(sigma) - bx * sigma, bx, request.ref_y(sigma) - by * sigma, by
+    px, py, bx, by = request.reference_with_tangent(sigma)
+    return px - bx * sigma, bx, py - by * sigma, by
 
 
 def parabola_planes(coefficients: np.ndarray, mask: np.ndarray, x: np.ndarray, y: np.ndarray):

@@ -50,3 +50,15 @@ def test_uniform_fit_matches_the_general_fit_piece_by_piece():
 def test_uniform_fit_needs_enough_samples():
     with pytest.raises(ValueError, match=r"with n >= 51 samples"):
         fit_spline_uniform(0.0, 10.0, np.zeros((40, 2)), 48)
+
+
+@given(seed=st.integers(0, 2**16), pieces=st.integers(1, 48))
+def test_value_and_slope_in_one_pass_are_the_fit_and_its_derivative(seed, pieces):
+    """with_slope is the value and the first derivative, including beyond both ends."""
+    rng = np.random.default_rng(seed)
+    sigma = np.linspace(-3.0, 90.0, 400)
+    fit = fit_spline(sigma, rng.normal(size=400).cumsum(), pieces)
+    check = rng.uniform(-10.0, 100.0, (7, 5))
+    value, slope = fit.with_slope(check)
+    np.testing.assert_allclose(value, fit(check), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(slope, fit(check, 1), rtol=1e-12, atol=1e-9)
