@@ -10,8 +10,8 @@ It is compiled into a temporary file renamed over the final name, so processes t
 the same library at once (sweep workers) never load half a file.
 
 Without a C compiler, or when compiling fails, the functions run on CasADi's virtual
-machine, with one warning: the same values, about 3x slower (measured: the per-stage
-``qp_data`` 45 us compiled, 140 us on the virtual machine; README "planner_nlp").
+machine, with one warning: the same values, slower (measured: the double integrator's
+``qp_data`` 9 us compiled, 140 us on the virtual machine; README "planner_nlp").
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ import casadi as ca
 logger = logging.getLogger(__name__)
 
 CACHE_ENV = "NEARLIMIT_CACHE_DIR"  # as limit.lap.CACHE_ENV: the project's cache directory
-# -O0: the generated code is straight-line arithmetic; -O1 took 9.7 s to compile the double
-# integrator's functions (34 000 instructions) and ran no faster than -O0's 3.6 s (measured).
-COMPILER_FLAGS = ("-O0", "-shared", "-fPIC")
+# -O1: the double integrator's qp_data (34 000 instructions) in 8.9 us, compiled in 9.4 s;
+# -O0 compiles in 4.4 s but runs in 45 us, -O2 in 25 s for 13 us (measured, medians).
+COMPILER_FLAGS = ("-O1", "-shared", "-fPIC")
 
 
 def cache_directory() -> Path:
@@ -54,7 +54,7 @@ def _warn_virtual_machine(reason: str) -> None:
     """Say once per process and reason that the SQP's functions run on the virtual machine."""
     logger.warning(
         "planner_nlp: %s; the real-time SQP's functions run on CasADi's virtual machine, "
-        "about 3x slower than compiled",
+        "slower than compiled (README planner_nlp)",
         reason,
     )
 

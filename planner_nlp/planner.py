@@ -277,8 +277,13 @@ class NlpPlanner:
         controls, (K, 2): at zero slack the obstacle rows of g are -mask p_o (per stage and
         slot) and the road rows minus the corridor's excess."""
         layout = self.layout
+        # g does not depend on the reference: the stages' pieces stay as they are.
+        self._rollout.arrays["x0"][:] = x0
         zero_slacks = np.zeros((layout.steps, len(SLACKS)))
-        g = self._evaluate(x0, layout.join_w(controls, zero_slacks), parameters)[2]
+        self._rollout.arrays["w"][:] = layout.join_w(controls, zero_slacks)
+        self._values.arrays["P"][:] = parameters.matrix.ravel()
+        self._values()
+        g = self._values.arrays["g"]
         start = layout.steps * layout.n_env
         obstacle = g[start : start + layout.steps * layout.slots].reshape(
             layout.steps, layout.slots
@@ -482,22 +487,23 @@ class NlpPlanner:
         controls, _ = self.layout.split_w(w)
         controls = controls.copy()
         env = request.envelope
+        # np.minimum / np.maximum rather than np.clip: the same values, a fraction of the
+        # overhead on these 15-element arrays.
         if self.model == "double-integrator":
-            ux = np.clip(controls[:, DIU.UX], request.a_min, request.a_max)
-            uy = controls[:, DIU.UY]
-            u = np.column_stack([ux, uy])
-            ellipse = (ux / env.alpha) ** 2 + (uy / env.beta) ** 2
+            u = controls
+            u[:, DIU.UX] = np.minimum(np.maximum(u[:, DIU.UX], request.a_min), request.a_max)
+            ellipse = (u[:, DIU.UX] / env.alpha) ** 2 + (u[:, DIU.UY] / env.beta) ** 2
             u /= np.sqrt(np.maximum(ellipse, 1.0))[:, None]
             load = u @ env.polygon_matrix.T
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = np.where(load > env.polygon_rhs, env.polygon_rhs / load, 1.0)
+            rhs = np.broadcast_to(env.polygon_rhs, load.shape)
+            ratio = np.divide(rhs, load, out=np.ones_like(load), where=load > rhs)
             u *= np.min(ratio, axis=1)[:, None]
-            controls[:, DIU.UX], controls[:, DIU.UY] = u[:, 0], u[:, 1]
         else:
-            controls[:, KBU.A] = np.clip(controls[:, KBU.A], request.a_min, request.a_max)
-            controls[:, KBU.DELTA] = np.clip(
-                controls[:, KBU.DELTA], -self.settings.car.max_steer, self.settings.car.max_steer
+            steer = self.settings.car.max_steer
+            controls[:, KBU.A] = np.minimum(
+                np.maximum(controls[:, KBU.A], request.a_min), request.a_max
             )
+            controls[:, KBU.DELTA] = np.minimum(np.maximum(controls[:, KBU.DELTA], -steer), steer)
         return self.layout.join_w(controls, self._slacks_for(x0, controls, parameters))
 
     def _violation(self, w: np.ndarray, g: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> float:
