@@ -13,8 +13,8 @@ The QP data come from the per-stage functions (:mod:`planner_nlp.stage`), with e
 reference piece chosen again at every iterate (:class:`planner_nlp.stage.StageParameters`),
 so every QP is the whole-reference NLP's. All functions are evaluated through CasADi's
 buffer interface on numpy arrays bound once (:class:`Buffered`): a call costs a few
-microseconds instead of the ~50 us of a Python call with conversions (measured), and the QP
-reads the Hessian and constraint Jacobian where ``qp_data`` wrote them.
+microseconds instead of the ~50 us of a Python call with conversions (measured); the QP's
+data are picked out of ``qp_data``'s outputs by index arrays made once per :class:`QpPattern`.
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ from planner_nlp.stage import StageParameters
 
 @contextlib.contextmanager
 def _quiet_stdout() -> Iterator[None]:
-    """Silence C-level stdout: qpOASES prints its licence banner when created."""
+    """Silence C-level stdout: qpOASES prints its licence banner when created, and an error
+    cascade on a failed QP."""
     sys.stdout.flush()
     saved = os.dup(1)
     with open(os.devnull, "w") as devnull:
@@ -241,8 +242,11 @@ class GaussNewtonSqp:
             qp["lba"][:] = lbg - g
             qp["uba"][:] = ubg - g
             start = time.perf_counter()
-            for solver in reduced.solvers:
-                solver()
+            for attempt, solver in enumerate(reduced.solvers):
+                # A backup (qpOASES) prints an error cascade on a failed QP, whatever its
+                # printLevel; a failed QP is reported in the result.
+                with _quiet_stdout() if attempt else contextlib.nullcontext():
+                    solver()
                 solved = solver.succeeded()
                 if solved:
                     break
