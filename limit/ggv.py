@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from nearlimit.json_file import read_json, write_atomically
+from nearlimit.data_files import read_json, write_atomically
 
 SHIPPED_GGV_FILE = "ggv_bmw320i_mu1.json"
 _SPEED_STEP = 0.05  # m/s, grid on which the steady speed limit of a curvature is searched

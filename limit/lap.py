@@ -9,7 +9,7 @@ cap is what limits the lap).
 
 Results are cached per scenario content: a hash of what the lap depends on (the path's
 samples, mu, the start speed and the diagram's fingerprint) names a JSON file in
-:func:`cache_directory`; a changed path, friction or diagram is a new entry.
+:func:`nearlimit.data_files.cache_directory`; a changed path, friction or diagram is a new entry.
 """
 
 from __future__ import annotations
@@ -17,20 +17,17 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from limit.ggv import GGVDiagram, shipped_ggv
-from nearlimit.json_file import write_atomically
+from nearlimit.data_files import cache_directory, write_atomically
 from nearlimit.path import ReferencePath
 from nearlimit.qss import SpeedProfile, limits_profile
 
 logger = logging.getLogger(__name__)
 
-CACHE_ENV = "NEARLIMIT_CACHE_DIR"  # environment variable naming the cache directory
 LAP_SPACING = 0.5  # m, the passes' sample spacing (as the QSS lap's)
 _CACHE_VERSION = 1  # bump when the lap's computation changes
 
@@ -49,14 +46,6 @@ class LimitLap:
     def lap_time(self) -> float:
         """s."""
         return self.profile.lap_time
-
-
-def cache_directory() -> Path:
-    """``$NEARLIMIT_CACHE_DIR``, else ``$XDG_CACHE_HOME/nearlimit``, else ``~/.cache/nearlimit``."""
-    if os.environ.get(CACHE_ENV):
-        return Path(os.environ[CACHE_ENV])
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "nearlimit"
 
 
 def ggv_for(mu: float) -> GGVDiagram:

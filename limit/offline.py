@@ -36,7 +36,7 @@ diagram at every instant (quasi-steady), whose body points along its motion, tha
 the scenario does and keeps its footprint on the road and off the obstacles, reaches the
 path's end sooner - up to IPOPT's local optimality over the starts tried and the grid.
 
-Results are cached beside the limit laps (:func:`limit.lap.cache_directory`), per content:
+Results are cached beside the limit laps (:func:`nearlimit.data_files.cache_directory`), per content:
 the path, mu, start speed, half width, car, the obstacles' predicted motion and the diagram.
 """
 
@@ -53,7 +53,7 @@ import numpy as np
 
 from limit.footprint import circle_separation, road_corner_offsets
 from limit.ggv import GGVDiagram
-from limit.lap import LimitLap, cache_directory, ggv_for, lap_key, limit_lap
+from limit.lap import LimitLap, ggv_for, lap_key, limit_lap
 from limit.offline_guess import (
     Encounter,
     Guess,
@@ -63,7 +63,7 @@ from limit.offline_guess import (
     swerved,
 )
 from nearlimit.car import CarGeometry
-from nearlimit.json_file import write_atomically
+from nearlimit.data_files import cache_directory, write_atomically
 from nearlimit.obstacles import CircleObstacle, footprint_clearance
 from nearlimit.path import ReferencePath
 from nearlimit.plan_check import PlanCheck, check_plan

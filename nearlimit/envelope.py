@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from nearlimit.json_file import read_json, write_atomically
+from nearlimit.data_files import read_json, write_atomically
 
 MARGIN_NAMES = ("ellipse", "polygon_1", "polygon_2", "a_min", "a_max")
 

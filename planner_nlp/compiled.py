@@ -3,8 +3,7 @@
 :func:`compiled` writes the functions' C code (``casadi.CodeGenerator``), compiles it with
 the system C compiler into a shared library named by a hash of the code, the compiler and
 its flags, and loads the functions from it (``casadi.external``). The library lives in
-``planner_nlp/`` under the project's cache directory (``$NEARLIMIT_CACHE_DIR``, else
-``$XDG_CACHE_HOME/nearlimit``, else ``~/.cache/nearlimit``, as :func:`limit.lap.cache_directory`),
+``planner_nlp/`` under the project's cache directory (:func:`nearlimit.data_files.cache_directory`),
 so a process builds it once per version of the functions and every later process loads it.
 It is compiled into a temporary file renamed over the final name, so processes that compile
 the same library at once (sweep workers) never load half a file.
@@ -27,21 +26,13 @@ from pathlib import Path
 
 import casadi as ca
 
+from nearlimit.data_files import cache_directory
+
 logger = logging.getLogger(__name__)
 
-CACHE_ENV = "NEARLIMIT_CACHE_DIR"  # as limit.lap.CACHE_ENV: the project's cache directory
 # -O1: the double integrator's qp_data (34 000 instructions) in 8.9 us, compiled in 9.4 s;
 # -O0 compiles in 4.4 s but runs in 45 us, -O2 in 25 s for 13 us (measured, medians).
 COMPILER_FLAGS = ("-O1", "-shared", "-fPIC")
-
-
-def cache_directory() -> Path:
-    """Where the compiled libraries go: ``planner_nlp/`` in the project's cache directory."""
-    if os.environ.get(CACHE_ENV):
-        base = Path(os.environ[CACHE_ENV])
-    else:
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "nearlimit"
-    return base / "planner_nlp"
 
 
 def c_compiler() -> str | None:
@@ -73,7 +64,7 @@ def compiled(name: str, functions: tuple[ca.Function, ...]) -> dict[str, ca.Func
     key = hashlib.sha256(
         "\n".join([source, compiler, *COMPILER_FLAGS, ca.__version__]).encode()
     ).hexdigest()[:16]
-    library = cache_directory() / f"{name}_{key}.so"
+    library = cache_directory() / "planner_nlp" / f"{name}_{key}.so"
     if not library.is_file():
         try:
             _compile(source, compiler, library)

@@ -13,8 +13,9 @@ from scipy.optimize import brentq
 from experiments.scenario import load_scenario
 from limit.compute import DEFAULT_DIRECTIONS, boundary_at_speed
 from limit.ggv import GGVDiagram, GGVError, shipped_ggv
-from limit.lap import CACHE_ENV, limit_lap
+from limit.lap import limit_lap
 from limit.steady_state import SteadyStateSolver
+from nearlimit.data_files import CACHE_ENV
 from nearlimit.envelope import envelope_preset
 from nearlimit.path import Arc, ReferencePath, Straight
 from nearlimit.qss import qss_profile

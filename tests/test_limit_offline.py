@@ -12,9 +12,10 @@ import pytest
 from experiments.cli import main
 from limit.footprint import circle_separation, road_corner_offsets
 from limit.ggv import shipped_ggv
-from limit.lap import CACHE_ENV, limit_lap
+from limit.lap import limit_lap
 from limit.offline import OfflineTrajectory, offline_lap
 from nearlimit.car import CarGeometry
+from nearlimit.data_files import CACHE_ENV
 from nearlimit.obstacles import CircleObstacle, PathMotion, footprint_clearance
 from nearlimit.path import ReferencePath, Straight
 from nearlimit.plan_check import check_plan, footprint_offsets

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from nearlimit.car import CarGeometry
 from nearlimit.cost import MpcWeights
+from nearlimit.data_files import CACHE_ENV
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
 from nearlimit.models import double_integrator, kinematic_bicycle
@@ -17,7 +18,7 @@ from nearlimit.obstacles import CircleObstacle, footprint_clearance, place_obsta
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from nearlimit.planning import DI
 from planner_nlp import NlpPlanner, NlpSettings
-from planner_nlp.compiled import CACHE_ENV, compiled
+from planner_nlp.compiled import compiled
 from planner_nlp.problem import build_problem, make_layout, pack_parameters, stage_data
 from planner_nlp.sqp import GaussNewtonSqp
 from planner_nlp.stage import StageParameters, build_stage_functions, constants

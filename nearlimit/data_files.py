@@ -1,5 +1,5 @@
-"""JSON data files (envelopes, g-g-v diagrams, caches): read with one clear error, written
-atomically."""
+"""Data files (envelopes, g-g-v diagrams, caches): JSON read with one clear error, written
+atomically, and the project's cache directory."""
 
 from __future__ import annotations
 
@@ -7,6 +7,17 @@ import json
 import os
 from pathlib import Path
 from typing import Any
+
+CACHE_ENV = "NEARLIMIT_CACHE_DIR"  # environment variable naming the cache directory
+
+
+def cache_directory() -> Path:
+    """``$NEARLIMIT_CACHE_DIR``, else ``$XDG_CACHE_HOME/nearlimit``, else ``~/.cache/nearlimit``:
+    where the limit laps, the offline laps, the g-g-v diagrams at other frictions and the
+    compiled planner libraries are kept."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "nearlimit"
 
 
 def read_json(path: str | Path, kind: str, error: type[ValueError]) -> Any:
