@@ -57,7 +57,7 @@ class ReactiveSettings:
     levels: int = 3  # sampling levels (commonroad_rp's num_sampling_levels)
     first_level: int = 1  # the first level tried at every request (commonroad_rp's plan()
     # starts at level 1 too)
-    d_samples: int = 3  # lateral end offsets at level 0, over the road's drivable width
+    d_samples: int = 5  # lateral end offsets at level 0, over the road's drivable width
     v_samples: int = 3  # end speeds at level 0, from the lowest to the highest (below)
     braking_share: float = 2 / 3  # the lowest end speed: v0 - braking_share |a_min(v0)| horizon
     accel_share: float = 2 / 3  # the highest: v0 + accel_share a_max(v0) horizon, at most the
