@@ -4,11 +4,12 @@ At each request :class:`ReactivePlanner` replans from the request's state: the p
 becomes the reactive planner's reference (its curvilinear frame), the request's obstacles at
 their predicted positions and the road's outline its collision checker (:mod:`planner_reactive.
 scene`, in the local frame of :mod:`planner_reactive.frame`); it samples lateral end offsets
-within the road's half width less the car's half width and the margin, end speeds from braking
-at |a_min(v0)| to the lower of v0 + a_max(v0) T and the clear-road QSS ahead, and keeps only
-samples inside the envelope and under the QSS speed (:mod:`planner_reactive.limits`). Its best
-collision-free sample becomes the :class:`~nearlimit.planning.Plan` (the centre of gravity's
-positions, headings, speeds at the sample times), tracked by the same controller.
+within the road's half width less the car's half width, the margin and the edge slack, end
+speeds from v0 - braking_share |a_min(v0)| T to the lower of v0 + accel_share a_max(v0) T and
+the clear-road QSS ahead (:class:`~planner_reactive.settings.ReactiveSettings`), and keeps
+only samples inside the envelope and under the QSS speed (:mod:`planner_reactive.limits`).
+Its best collision-free sample becomes the :class:`~nearlimit.planning.Plan` (the centre of
+gravity's positions, headings, speeds at the sample times), tracked by the same controller.
 
 The car's initial curvature and acceleration continue the previous plan at the request's time
 (the runner stitches plans: its state is the previous plan's there); without one, the curvature
