@@ -59,8 +59,9 @@ def make_planner(
     horizon, stage speed bounds and car, wrapped here instead of building a new one (a sweep
     reuses it from run to run: the closed loop resets it at the start of each).
     ``reactive`` (:class:`planner_reactive.ReactivePlanner`) is wrapped in the safety guard as
-    the MPCs are, not in the stall escape (it samples afresh at every request: there is no warm
-    start to escape from); docs/design.md "The CommonRoad reactive planner"."""
+    the MPCs are (measured without it: one unsafe plan driven in 13 runs), not in the stall
+    escape: it samples afresh at every request, there is no warm start to escape from
+    (docs/design.md "The CommonRoad reactive planner")."""
     if name not in AVAILABLE:
         raise UnknownPlannerError(f"unknown planner {name!r}; available: {', '.join(AVAILABLE)}")
     if scenario is None and (name in SCENARIO_PLANNERS or safety_guard):
