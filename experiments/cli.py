@@ -283,6 +283,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from experiments.comparison import resolve_envelope
+    from experiments.planners import compared_planners
     from experiments.plots import plot_comparison
     from experiments.tables import summary_table
     from limit.lap import limit_lap
@@ -292,9 +293,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results, summaries = {}, []
-    for name in args.planners:
+    planners = args.planners or compared_planners()
+    for name in planners:
         result, summary = _run_one(
-            scenario, name, args, _rerun_path(args, name, several=len(args.planners) > 1)
+            scenario, name, args, _rerun_path(args, name, several=len(planners) > 1)
         )
         results[name] = result
         summaries.append(summary)
@@ -782,8 +784,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument(
         "--planners",
         nargs="+",
-        default=["nlp", "scp", "kinematic", "qss-tracker"],
-        help="planner names",
+        help="planner names (default: nlp scp kinematic qss-tracker, and reactive when the "
+        "[commonroad] extra is installed)",
     )
     compare.add_argument(
         "--out", default="out/compare", help="directory for the table, traces and figures"
