@@ -13,6 +13,7 @@ from closed_loop.car import car_geometry
 from experiments.planners import COMPARED, UnknownPlannerError, compared_planners, make_planner
 from experiments.scenario import load_scenario
 from nearlimit.envelope import identified_envelope
+from nearlimit.guard import SafetyGuard
 from nearlimit.horizon import prepare_request
 from nearlimit.obstacles import CircleObstacle, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight
@@ -166,6 +167,16 @@ def test_a_state_the_library_cannot_take_falls_back_with_its_message(straight):
 def test_a_road_too_narrow_for_the_car_is_refused():
     with pytest.raises(ValueError, match="no lateral room"):
         ReactivePlanner(STRAIGHT, CAR.half_width + 0.1, CAR)
+
+
+@needs_commonroad
+def test_by_name_it_runs_behind_the_safety_guard_and_not_the_stall_escape():
+    planner = make_planner("reactive", ENV, scenario=load_scenario("paper-obstacles"))
+    assert isinstance(planner, SafetyGuard) and isinstance(planner.planner, ReactivePlanner)
+    bare = make_planner(
+        "reactive", ENV, scenario=load_scenario("paper-obstacles"), safety_guard=False
+    )
+    assert isinstance(bare, ReactivePlanner)
 
 
 def test_without_the_commonroad_packages_compare_leaves_it_out_and_says_what_to_install(
