@@ -198,6 +198,9 @@ class ReactivePlanner:
             )
             return self._best_sample(request, frame, system, checker, profile, (v_low, v_high))
         except Exception as err:  # commonroad_rp's own errors: see the module docstring
+            logger.warning(
+                "reactive planner at t = %.1f s: commonroad_rp failed: %r", request.time, err
+            )
             return None, f"commonroad_rp failed: {type(err).__name__}: {err}"
 
     def _best_sample(self, request, frame, system, checker, profile, speeds):
