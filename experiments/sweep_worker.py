@@ -25,7 +25,7 @@ from pathlib import Path
 
 from closed_loop.car import car_geometry
 from experiments.comparison import run_planner
-from experiments.planners import make_bare_planner
+from experiments.planners import SCENARIO_PLANNERS, make_bare_planner
 from experiments.scenario import Scenario, commonroad_support, parse_scenario
 from experiments.setup import Setup
 from nearlimit import __version__
@@ -71,9 +71,9 @@ _local = threading.local()  # per worker thread: the MPCs it built
 
 def _bare_planner(task: CellTask) -> Planner | None:
     """This thread's MPC for the task's planner and settings (built on first use), or None
-    for the qss-tracker (it is built from the scenario's path, in milliseconds)."""
+    for a planner built from the scenario (the qss-tracker, the reactive planner)."""
     name = task.key.planner
-    if name == "qss-tracker":
+    if name in SCENARIO_PLANNERS:
         return None
     built = getattr(_local, "planners", None)
     if built is None:

@@ -294,3 +294,17 @@ def test_a_commonroad_file_is_a_sweep_scenario(cluster, tmp_path):
     _, summary = run_planner(scenario, "qss-tracker")
     expected = {k: v for k, v in summary.to_dict().items() if k not in TIMING | {"scenario"}}
     assert {k: row[k] for k in expected} == expected
+
+
+def test_the_reactive_planner_runs_in_a_sweep_cell(tmp_path):
+    """A planner built from the scenario (the reactive planner) is a sweep cell like any other:
+    its row is the run of the same cell here."""
+    pytest.importorskip("commonroad_rp", reason="needs the commonroad extra's packages")
+    _write(tmp_path, "straight.toml", STRAIGHT)
+    text = 'scenarios = ["straight.toml"]\nplanners = ["reactive"]\n[setup]\ntime-limit = 3.0\n'
+    (task,) = cell_tasks(load_sweep(_write(tmp_path, "sweep.toml", text)))
+    row = run_cell(task)
+    assert row["status"] == "ok", row["message"]
+    _, summary = run_planner(load_scenario(tmp_path / "straight.toml"), "reactive", time_limit=3.0)
+    expected = {k: v for k, v in summary.to_dict().items() if k not in TIMING | {"scenario"}}
+    assert {k: row[k] for k in expected} == expected
