@@ -13,8 +13,8 @@ from experiments.planners import make_planner
 from experiments.scenario import Scenario
 from experiments.setup import Setup
 from limit.ggv import GGVDiagram
-from limit.lap import LimitLap, limit_lap
-from limit.offline import OfflineLap, offline_lap
+from limit.lap import LimitLap, ggv_for, limit_lap
+from limit.offline import OfflineLap, OfflineProblem, offline_lap
 from nearlimit.envelope import AccelerationEnvelope, load_envelope
 from nearlimit.planning import Planner
 from nearlimit.qss import SpeedProfile, qss_profile
@@ -136,15 +136,16 @@ def compare_planners(
 def scenario_offline_lap(scenario: Scenario, ggv: GGVDiagram | None = None) -> OfflineLap:
     """The obstacle-aware minimum time of ``scenario`` for the default car on ``ggv`` (default:
     the car's diagram at the scenario's mu; :func:`limit.offline.offline_lap`, cached)."""
-    return offline_lap(
+    problem = OfflineProblem(
         scenario.path,
         scenario.mu,
         scenario.start_speed,
         scenario.half_width,
         scenario.obstacles,
         car_geometry(VehicleParams()),
-        ggv,
+        ggv or ggv_for(scenario.mu),
     )
+    return offline_lap(problem)
 
 
 def limit_lap_time(scenario: Scenario) -> float:

@@ -53,7 +53,7 @@ import numpy as np
 
 from limit.footprint import circle_separation, road_corner_offsets
 from limit.ggv import GGVDiagram
-from limit.lap import LimitLap, ggv_for, lap_key, limit_lap
+from limit.lap import LimitLap, lap_key, limit_lap
 from limit.offline_guess import (
     Encounter,
     Guess,
@@ -94,6 +94,21 @@ TOUCHING = 0.1  # m, an obstacle the best trajectory passes closer than this (be
 
 class OfflineError(ValueError):
     """Inputs the offline trajectory cannot be computed for."""
+
+
+@dataclass(frozen=True)
+class OfflineProblem:
+    """What the obstacle-aware minimum time is computed for: a scenario's road and obstacles,
+    the car's footprint and its g-g-v diagram (:func:`limit.lap.ggv_for` ``mu`` is the
+    plant's)."""
+
+    path: ReferencePath  # the reference path, arc length s in m
+    mu: float  # road friction coefficient, dimensionless
+    start_speed: float  # m/s, along the path at s = 0
+    half_width: float  # m, the road's half width either side of the path
+    obstacles: tuple[CircleObstacle, ...]  # circles with their predicted motion
+    car: CarGeometry  # the footprint, m
+    ggv: GGVDiagram  # the car's g-g-v diagram: boundary radii, m/s^2, over speed, m/s
 
 
 @dataclass(frozen=True)
@@ -216,21 +231,13 @@ def obstacle_window(
     return np.flatnonzero(near[1:] | near[:-1])
 
 
-class OfflineProblem:
-    """The NLP of the module docstring for one scenario and set of obstacle windows, built
-    once and solved from any guess."""
+class OfflineNLP:
+    """The NLP of the module docstring for one problem and set of obstacle windows (chord
+    indices, one array per obstacle), the obstacles' predicted motion interpolated over
+    [0, ``horizon``] s; built once and solved from any guess."""
 
-    def __init__(
-        self,
-        path: ReferencePath,
-        start_speed: float,
-        half_width: float,
-        obstacles: tuple[CircleObstacle, ...],
-        car: CarGeometry,
-        ggv: GGVDiagram,
-        windows: tuple[np.ndarray, ...],
-        horizon: float,
-    ):
+    def __init__(self, problem: OfflineProblem, windows: tuple[np.ndarray, ...], horizon: float):
+        path, half_width, car, ggv = problem.path, problem.half_width, problem.car, problem.ggv
         count = max(int(np.ceil(path.length / SPACING)), 2)
         self.s = np.linspace(0.0, path.length, count + 1)
         self.windows = windows
@@ -284,7 +291,7 @@ class OfflineProblem:
                 lbg.append(np.full(count, -edge))
                 ubg.append(np.full(count, np.inf))
 
-        for obstacle, window, phi in zip(obstacles, windows, phis, strict=True):
+        for obstacle, window, phi in zip(problem.obstacles, windows, phis, strict=True):
             if len(window) == 0:
                 continue
             wx, wy = ca.cos(phi), ca.sin(phi)
@@ -323,10 +330,10 @@ class OfflineProblem:
             bounds[0][0] = value  # n(0) = 0
             bounds[1][0] = value  # chi(0) = 0
             bounds[3][0] = value  # t(0) = 0
-        lower[2][0] = upper[2][0] = start_speed
+        lower[2][0] = upper[2][0] = problem.start_speed
         self._lbx, self._ubx = np.concatenate(lower), np.concatenate(upper)
         self._radius = _radius_function(ggv)
-        self._obstacles = obstacles
+        self._obstacles = problem.obstacles
 
     def initial_point(self, guess: Guess) -> np.ndarray:
         """The decision vector of ``guess``: the controls from its finite differences, the
@@ -464,103 +471,75 @@ def _flippable(
 
 
 def _windows(
-    path: ReferencePath,
-    s: np.ndarray,
-    times: np.ndarray,
-    obstacles: tuple[CircleObstacle, ...],
-    half_width: float,
-    car: CarGeometry,
-    moving_slack: float,
+    problem: OfflineProblem, s: np.ndarray, times: np.ndarray, moving_slack: float
 ) -> tuple[np.ndarray, ...]:
-    points = path.position(s)
+    points = problem.path.position(s)
     return tuple(
         obstacle_window(
-            points, times, o, half_width, car, moving_slack if o.moving else WINDOW_SLACK
+            points,
+            times,
+            o,
+            problem.half_width,
+            problem.car,
+            moving_slack if o.moving else WINDOW_SLACK,
         )
-        for o in obstacles
+        for o in problem.obstacles
     )
 
 
 @dataclass
 class _Search:
-    """The multi-start search's state: the problem (rebuilt when a window grows) and the best."""
+    """The multi-start search's state: its problem and horizon (s, the obstacles' predicted
+    motion is interpolated over [0, horizon]), the NLP (rebuilt when a window grows) and the
+    best."""
 
     problem: OfflineProblem
+    horizon: float
+    nlp: OfflineNLP
     best: OfflineTrajectory | None = None
     best_check: PlanCheck | None = None
     starts: int = 0
 
 
 def _solve_start(
-    search: _Search,
-    guess: Guess,
-    sides: tuple[int, ...],
-    path: ReferencePath,
-    setting: dict,
-    iterations: int = FIRST_ITERATIONS,
+    search: _Search, guess: Guess, sides: tuple[int, ...], iterations: int = FIRST_ITERATIONS
 ) -> None:
     """One start: solve, check, grow a moving obstacle's window and solve again while the
     check fails on one; keep the trajectory when it passes and beats the best."""
+    problem = search.problem
     search.starts += 1
     for _ in range(WINDOW_ROUNDS):
-        trajectory = search.problem.solve(guess, sides, iterations)
+        trajectory = search.nlp.solve(guess, sides, iterations)
         if trajectory is None:
             return
         check = check_plan(
-            trajectory.as_plan(),
-            path,
-            setting["half_width"],
-            setting["obstacles"],
-            setting["car"],
+            trajectory.as_plan(), problem.path, problem.half_width, problem.obstacles, problem.car
         )
         if check.safe:
             trajectory = replace(
-                trajectory, sides=passing_sides(trajectory, path, setting["obstacles"])
+                trajectory, sides=passing_sides(trajectory, problem.path, problem.obstacles)
             )
             if search.best is None or trajectory.lap_time < search.best.lap_time:
                 search.best, search.best_check = trajectory, check
             return
-        grown = _windows(
-            path,
-            search.problem.s,
-            trajectory.time,
-            setting["obstacles"],
-            setting["half_width"],
-            setting["car"],
-            WINDOW_SLACK,
-        )
+        grown = _windows(problem, search.nlp.s, trajectory.time, WINDOW_SLACK)
         union = tuple(
-            np.union1d(old, new) for old, new in zip(search.problem.windows, grown, strict=True)
+            np.union1d(old, new) for old, new in zip(search.nlp.windows, grown, strict=True)
         )
-        if all(len(u) == len(w) for u, w in zip(union, search.problem.windows, strict=True)):
+        if all(len(u) == len(w) for u, w in zip(union, search.nlp.windows, strict=True)):
             logger.info("offline start %s fails the plan check: %s", sides, check.reason)
             return
-        search.problem = OfflineProblem(windows=union, **setting)
+        search.nlp = OfflineNLP(problem, union, search.horizon)
         guess = _as_guess(trajectory)
 
 
-def compute_offline_lap(
-    path: ReferencePath,
-    mu: float,
-    start_speed: float,
-    half_width: float,
-    obstacles: tuple[CircleObstacle, ...],
-    car: CarGeometry,
-    ggv: GGVDiagram,
-) -> OfflineLap:
+def compute_offline_lap(problem: OfflineProblem) -> OfflineLap:
     """The search of the module docstring (no cache; :func:`offline_lap` caches it)."""
+    path, start_speed, half_width = problem.path, problem.start_speed, problem.half_width
+    obstacles, car = problem.obstacles, problem.car
     begun = time.perf_counter()
-    clear = limit_lap(path, mu, start_speed, ggv)
+    clear = limit_lap(path, problem.mu, start_speed, problem.ggv)
     horizon = 3.0 * clear.lap_time + 30.0
-    setting = {
-        "path": path,
-        "start_speed": start_speed,
-        "half_width": half_width,
-        "obstacles": obstacles,
-        "car": car,
-        "ggv": ggv,
-        "horizon": horizon,
-    }
     count = max(int(np.ceil(path.length / SPACING)), 2)
     s = np.linspace(0.0, path.length, count + 1)
     speed = np.maximum(clear.profile.speed_at(s), 0.5)
@@ -571,16 +550,14 @@ def compute_offline_lap(
     if blocking is not None:
         message = f"obstacle {blocking} leaves the car no gap: the road is closed"
         return OfflineLap(clear, None, 0, time.perf_counter() - begun, message, np.inf, np.inf)
-    windows = _windows(path, s, timed, obstacles, half_width, car, MOVING_SLACK)
-    search = _Search(OfflineProblem(windows=windows, **setting))
+    windows = _windows(problem, s, timed, MOVING_SLACK)
+    search = _Search(problem, horizon, OfflineNLP(problem, windows, horizon))
     sides = larger_gap_sides(meetings, obstacles, half_width)
     tried = [sides]
     _solve_start(
         search,
         passing_guess(path, s, speed, obstacles, meetings, sides, half_width, car),
         sides,
-        path,
-        setting,
     )
     for index in range(len(obstacles)):
         best = search.best
@@ -595,7 +572,7 @@ def compute_offline_lap(
         tried.append(flipped)
         if best is None:
             guess = passing_guess(path, s, speed, obstacles, meetings, flipped, half_width, car)
-            _solve_start(search, guess, flipped, path, setting)
+            _solve_start(search, guess, flipped)
             continue
         guess = swerved(
             _as_guess(best),
@@ -606,7 +583,7 @@ def compute_offline_lap(
             half_width,
             car,
         )
-        _solve_start(search, guess, flipped, path, setting, FLIP_ITERATIONS)
+        _solve_start(search, guess, flipped, FLIP_ITERATIONS)
     elapsed = time.perf_counter() - begun
     if search.best is None:
         message = f"no start of {search.starts} gave a trajectory that passes the plan check"
@@ -623,23 +600,18 @@ def compute_offline_lap(
     )
 
 
-def offline_key(
-    path: ReferencePath,
-    mu: float,
-    start_speed: float,
-    half_width: float,
-    obstacles: tuple[CircleObstacle, ...],
-    car: CarGeometry,
-    ggv: GGVDiagram,
-) -> str:
+def offline_key(problem: OfflineProblem) -> str:
     """The cache key: the limit lap's (:func:`limit.lap.lap_key`) and a hash of the half
     width, the car and each obstacle's radius and predicted centres (every 0.5 s up to three
     times the clear lap and a half minute: the times the search can reach)."""
-    digest = hashlib.sha256(lap_key(path, mu, start_speed, ggv).encode())
-    digest.update(json.dumps([half_width, asdict(car), _CACHE_VERSION, SPACING]).encode())
+    path, start_speed = problem.path, problem.start_speed
+    digest = hashlib.sha256(lap_key(path, problem.mu, start_speed, problem.ggv).encode())
+    digest.update(
+        json.dumps([problem.half_width, asdict(problem.car), _CACHE_VERSION, SPACING]).encode()
+    )
     horizon = 3.0 * path.length / max(start_speed, 1.0) + 30.0
     times = np.arange(0.0, horizon, 0.5)
-    for obstacle in obstacles:
+    for obstacle in problem.obstacles:
         digest.update(np.round(obstacle.centre_at(times), 9).tobytes())
         digest.update(json.dumps(obstacle.radius).encode())
     return digest.hexdigest()[:24]
@@ -685,30 +657,21 @@ def _from_json(data: dict, clear: LimitLap) -> OfflineLap:
     )
 
 
-def offline_lap(
-    path: ReferencePath,
-    mu: float,
-    start_speed: float,
-    half_width: float,
-    obstacles: tuple[CircleObstacle, ...],
-    car: CarGeometry,
-    ggv: GGVDiagram | None = None,
-    cache: bool = True,
-) -> OfflineLap:
-    """The obstacle-aware minimum time of the module docstring on ``ggv`` (default
-    :func:`limit.lap.ggv_for` ``mu``), from the cache when it holds it."""
+def offline_lap(problem: OfflineProblem, cache: bool = True) -> OfflineLap:
+    """The obstacle-aware minimum time of the module docstring for ``problem``, from the
+    cache when it holds it."""
+    half_width, car = problem.half_width, problem.car
     if not half_width > car.half_width:
         raise OfflineError(
             f"half_width must exceed the car's half width {car.half_width} m, got {half_width}"
         )
-    ggv = ggv or ggv_for(mu)
-    if len(ggv.speeds) < 2:
+    if len(problem.ggv.speeds) < 2:
         raise OfflineError("the offline trajectory needs a g-g-v diagram with two speeds or more")
-    key = offline_key(path, mu, start_speed, half_width, obstacles, car, ggv)
-    file = cache_directory() / "offline_laps" / f"{key}.json"
+    file = cache_directory() / "offline_laps" / f"{offline_key(problem)}.json"
     if cache and file.is_file():
-        return _from_json(json.loads(file.read_text()), limit_lap(path, mu, start_speed, ggv))
-    lap = compute_offline_lap(path, mu, start_speed, half_width, obstacles, car, ggv)
+        clear = limit_lap(problem.path, problem.mu, problem.start_speed, problem.ggv)
+        return _from_json(json.loads(file.read_text()), clear)
+    lap = compute_offline_lap(problem)
     if cache:
         file.parent.mkdir(parents=True, exist_ok=True)
         write_atomically(file, json.dumps(_to_json(lap)))

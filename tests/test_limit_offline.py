@@ -13,7 +13,7 @@ from experiments.cli import main
 from limit.footprint import circle_separation, road_corner_offsets
 from limit.ggv import shipped_ggv
 from limit.lap import limit_lap
-from limit.offline import OfflineTrajectory, offline_lap
+from limit.offline import OfflineProblem, OfflineTrajectory, offline_lap
 from nearlimit.car import CarGeometry
 from nearlimit.data_files import CACHE_ENV
 from nearlimit.obstacles import CircleObstacle, PathMotion, footprint_clearance
@@ -34,7 +34,8 @@ def _own_cache(tmp_path, monkeypatch):
 
 
 def _lap(obstacles, half_width=HALF_WIDTH, path=STRAIGHT, cache=False):
-    return offline_lap(path, 1.0, START_SPEED, half_width, obstacles, CAR, GGV, cache=cache)
+    problem = OfflineProblem(path, 1.0, START_SPEED, half_width, obstacles, CAR, GGV)
+    return offline_lap(problem, cache=cache)
 
 
 def _checked(trajectory: OfflineTrajectory, obstacles, half_width=HALF_WIDTH, path=STRAIGHT):
@@ -45,7 +46,9 @@ def _checked(trajectory: OfflineTrajectory, obstacles, half_width=HALF_WIDTH, pa
 def clear_straight():
     """The straight without obstacles: (offline lap, the QSS limit lap)."""
     return (
-        offline_lap(STRAIGHT, 1.0, START_SPEED, HALF_WIDTH, (), CAR, GGV, cache=False),
+        offline_lap(
+            OfflineProblem(STRAIGHT, 1.0, START_SPEED, HALF_WIDTH, (), CAR, GGV), cache=False
+        ),
         limit_lap(STRAIGHT, 1.0, START_SPEED, GGV, cache=False),
     )
 
