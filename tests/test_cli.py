@@ -111,7 +111,7 @@ def test_one_default_controller_everywhere():
 
 def test_the_benchmark_report_is_strict_json():
     """NaN (a converged planner's cost gap to itself) is written as null."""
-    from experiments.cli import _strict_json
+    from experiments.cli.bench import _strict_json
 
     report = {"planners": {"nlp-converged": {"cost_gap_median": float("nan"), "p95_ms": 4.0}}}
     text = json.dumps(_strict_json(report), allow_nan=False)

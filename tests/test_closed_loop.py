@@ -84,13 +84,14 @@ def test_controller_tracks_a_constant_speed_straight_and_limits_steering_rate(co
 
 
 def test_run_options_reach_the_closed_loop_setup():
-    from experiments.cli import _setup, build_parser
+    from experiments.cli import build_parser
+    from experiments.cli.run_options import setup_from
     from experiments.setup import Setup
 
     parse = build_parser().parse_args
-    assert _setup(parse(["run", "paper-lap"])) == Setup()
+    assert setup_from(parse(["run", "paper-lap"])) == Setup()
     flags = ["--controller", "paper", "--no-stitching", "--no-friction-cap"]
-    paper = _setup(
+    paper = setup_from(
         parse(["run", "paper-lap", *flags, "--no-stage-speed-bounds", "--no-stall-escape"])
     )
     assert paper == Setup(

@@ -9,7 +9,8 @@ from dataclasses import replace
 
 import pytest
 
-from experiments.cli import _seeds, main
+from experiments.cli import main
+from experiments.cli.options import seeds
 from experiments.random_eval import evaluation_sweep, planner_table, result_of, runs_table
 from experiments.sweep import cell_tasks
 from experiments.sweep_worker import run_cell
@@ -45,10 +46,10 @@ def test_evaluate_writes_its_tables_from_a_local_cluster(tmp_path, capsys):
 
 
 def test_seed_ranges():
-    assert _seeds("1-3,7") == [1, 2, 3, 7]
+    assert seeds("1-3,7") == [1, 2, 3, 7]
     for bad in ("a-b", "-2", ""):
         with pytest.raises(argparse.ArgumentTypeError):
-            _seeds(bad)
+            seeds(bad)
 
 
 @pytest.mark.parametrize(
