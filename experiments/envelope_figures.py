@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from identification.fit import UNIT, EnvelopeFit, region_radius
+from identification.fit import DIRECTIONS, UNIT, EnvelopeFit
 from identification.sampling import AccelerationSamples
 
 
@@ -22,9 +22,7 @@ def _hull_outline(points: np.ndarray) -> np.ndarray:
 
 
 def _region_outline(fit: EnvelopeFit, speed: float) -> np.ndarray:
-    e = fit.envelope
-    slope, rhs = e.polygon_a[0][0], e.polygon_b[0]
-    r = region_radius(e.alpha, e.beta, slope, rhs, e.a_min(speed), e.a_max(speed))
+    r = fit.envelope.radius_along(speed, DIRECTIONS)
     points = r[:, None] * UNIT
     return np.vstack([points, points[:1]])
 

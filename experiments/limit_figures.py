@@ -24,30 +24,6 @@ FIGURE_SPEEDS = (10.0, 20.0, 30.0, 40.0)  # m/s
 _ANGLES = np.linspace(-np.pi, np.pi, 3601)
 
 
-def envelope_radius(envelope: AccelerationEnvelope, speed: float, angles: np.ndarray) -> np.ndarray:
-    """Distance (n,) m/s^2 from the origin to the envelope's boundary along ``angles`` (n,)
-    rad (0 = u_x > 0, pi/2 = u_y > 0) at initial speed ``speed`` (m/s): the ellipse, the
-    polygon and the a_min / a_max bounds, whichever is nearest."""
-    c, s = np.cos(angles), np.sin(angles)
-    radius = 1.0 / np.sqrt((c / envelope.alpha) ** 2 + (s / envelope.beta) ** 2)
-    for row, b in zip(envelope.polygon_matrix, envelope.polygon_rhs, strict=True):
-        along = row[0] * c + row[1] * s
-        radius = np.where(along > 0, np.minimum(radius, b / np.maximum(along, 1e-12)), radius)
-    radius = np.where(
-        c > 0, np.minimum(radius, envelope.a_max(speed) / np.maximum(c, 1e-12)), radius
-    )
-    return np.where(
-        c < 0, np.minimum(radius, envelope.a_min(speed) / np.minimum(c, -1e-12)), radius
-    )
-
-
-def ggv_radius(ggv: GGVDiagram, speed: float, angles: np.ndarray) -> np.ndarray:
-    """Distance (n,) m/s^2 to the diagram's boundary along ``angles`` (n,) rad at ``speed``,
-    interpolated between the diagram's directions."""
-    directions = np.asarray(ggv.directions)
-    return np.interp(angles, directions, ggv.radii_at(speed), period=2 * np.pi)
-
-
 def comparison_rows(
     ggv: GGVDiagram, envelope: AccelerationEnvelope, speeds=FIGURE_SPEEDS
 ) -> list[dict]:
@@ -57,10 +33,10 @@ def comparison_rows(
     car's area)."""
     rows = []
     for v in speeds:
-        car, inner = ggv_radius(ggv, v, _ANGLES), envelope_radius(envelope, v, _ANGLES)
+        car, inner = ggv.radius_along(v, _ANGLES), envelope.radius_along(v, _ANGLES)
         area = np.trapezoid(car**2, _ANGLES)
         low, high = ggv.tangential_limits(v, 0.0)
-        axes = envelope_radius(envelope, v, np.array([0.0, np.pi / 2, np.pi]))
+        axes = envelope.radius_along(v, np.array([0.0, np.pi / 2, np.pi]))
         rows.append(
             {
                 "speed": v,
@@ -85,7 +61,7 @@ def plot_ggv_beside_envelope(
     """One panel per speed: the car's g-g-v boundary and the identified envelope."""
     fig, axes = plt.subplots(1, len(speeds), figsize=(4 * len(speeds), 4.4), sharey=True)
     for ax, v in zip(np.atleast_1d(axes), speeds, strict=True):
-        car, inner = ggv_radius(ggv, v, _ANGLES), envelope_radius(envelope, v, _ANGLES)
+        car, inner = ggv.radius_along(v, _ANGLES), envelope.radius_along(v, _ANGLES)
         ax.plot(car * np.sin(_ANGLES), car * np.cos(_ANGLES), "k-", lw=1.5, label="car (g-g-v)")
         ax.plot(
             inner * np.sin(_ANGLES), inner * np.cos(_ANGLES), "tab:blue", lw=1.2, label="envelope"

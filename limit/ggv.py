@@ -80,6 +80,20 @@ class GGVDiagram:
         angles = np.asarray(self.directions)
         return np.column_stack([r * np.cos(angles), r * np.sin(angles)])
 
+    def radius_along(self, speed: float, directions: np.ndarray) -> np.ndarray:
+        """The boundary's distance from the origin (m/s^2) along each of ``directions`` (n,)
+        rad at ``speed`` (m/s): where each ray crosses the edge between the two vertices
+        about it (the boundary is the polygon of :meth:`boundary`)."""
+        vertices = self.boundary(speed)
+        grid = np.asarray(self.directions)
+        angles = np.mod(np.asarray(directions, dtype=float) - grid[0], 2 * np.pi) + grid[0]
+        start = np.searchsorted(grid, angles, side="right") - 1
+        a, b = vertices[start], vertices[(start + 1) % len(grid)]
+        edge = b - a
+        ray = np.column_stack([np.cos(angles), np.sin(angles)])
+        along = ray[:, 0] * edge[:, 1] - ray[:, 1] * edge[:, 0]
+        return (a[:, 0] * edge[:, 1] - a[:, 1] * edge[:, 0]) / along
+
     def max_normal(self, speed: float, side: float = 1.0) -> float:
         """Largest |a_n| (m/s^2) at ``speed`` turning left (side > 0) or right, at any a_t."""
         normal = self.boundary(speed)[:, 1] * np.sign(side)

@@ -3,7 +3,9 @@
 Feasible accelerations (u_x, u_y) in the vehicle frame satisfy, paper eqs. (8)-(10):
 
 - the friction ellipse ``(u_x / alpha)^2 + (u_y / beta)^2 <= 1``;
-- the polygon ``A [u_x, u_y] <= b``;
+- the polygon ``A [u_x, u_y] <= b``: the paper's two rows bound driving while turning; an
+  identified envelope adds two that bound braking while turning (the car's own g-g-v diagram,
+  :func:`identification.fit.fit_braking_rows`), at most :data:`POLYGON_ROWS` in all;
 - the speed-dependent bounds ``a_min(v0) <= u_x <= a_max(v0)``, polynomials in the initial
   longitudinal speed v0 (coefficients lowest order first);
 
@@ -22,7 +24,7 @@ import numpy as np
 
 from nearlimit.data_files import read_json, write_atomically
 
-MARGIN_NAMES = ("ellipse", "polygon_1", "polygon_2", "a_min", "a_max")
+POLYGON_ROWS = 4  # the most polygon rows an envelope has; the planners hold this many
 
 
 class EnvelopeError(ValueError):
@@ -35,8 +37,8 @@ class AccelerationEnvelope:
 
     alpha: float  # m/s^2, longitudinal semi-axis of the friction ellipse
     beta: float  # m/s^2, lateral semi-axis
-    polygon_a: tuple[tuple[float, float], ...]  # A, (2, 2) rows [a_x coefficient, a_y coefficient]
-    polygon_b: tuple[float, ...]  # b, (2,) m/s^2
+    polygon_a: tuple[tuple[float, float], ...]  # A, (m, 2) rows [a_x coefficient, a_y coefficient]
+    polygon_b: tuple[float, ...]  # b, (m,) m/s^2, m <= POLYGON_ROWS
     a_min_coeffs: tuple[float, ...]  # a_min(v0) polynomial, m/s^2, lowest order first
     a_max_coeffs: tuple[float, ...]  # a_max(v0) polynomial, m/s^2, lowest order first
     gamma: float  # rad/m, u_psi = gamma u_y
@@ -52,6 +54,14 @@ class AccelerationEnvelope:
             raise EnvelopeError(
                 f"polygon A must be (m, 2) with b (m,), got {np.shape(self.polygon_a)} and {len(self.polygon_b)}"
             )
+        if len(self.polygon_b) > POLYGON_ROWS:
+            raise EnvelopeError(
+                f"the polygon has {len(self.polygon_b)} rows; the planners hold at most {POLYGON_ROWS}"
+            )
+        if not np.all(np.asarray(self.polygon_b, dtype=float) > 0):
+            raise EnvelopeError(
+                f"polygon b must be > 0 (coasting, u = 0, is feasible), got {self.polygon_b}"
+            )
 
     @property
     def polygon_matrix(self) -> np.ndarray:
@@ -62,6 +72,48 @@ class AccelerationEnvelope:
     def polygon_rhs(self) -> np.ndarray:
         """Polygon right-hand side b, (m,), m/s^2."""
         return np.asarray(self.polygon_b, dtype=float)
+
+    def padded_polygon(self) -> tuple[np.ndarray, np.ndarray]:
+        """The polygon as the planners hold it: A (POLYGON_ROWS, 2) and b (POLYGON_ROWS,)
+        m/s^2, the rows past the envelope's own reading ``0 u <= 1`` (always met)."""
+        rows = len(self.polygon_b)
+        matrix = np.zeros((POLYGON_ROWS, 2))
+        rhs = np.ones(POLYGON_ROWS)
+        matrix[:rows] = self.polygon_matrix
+        rhs[:rows] = self.polygon_rhs
+        return matrix, rhs
+
+    def tangential_room_lines(self) -> tuple[tuple[tuple[float, float], ...], ...]:
+        """What the polygon leaves along u_x at lateral acceleration ``|u_y|``, as lines
+        ``room = at_zero - slope |u_y|`` (m/s^2, dimensionless): (the rows bounding u_x >= 0,
+        the rows bounding braking -u_x >= 0), each row taken at the sign of u_y that binds it.
+        A side no row bounds has no lines."""
+        drive, brake = [], []
+        for (ax_coefficient, ay_coefficient), rhs in zip(
+            self.polygon_a, self.polygon_b, strict=True
+        ):
+            if ax_coefficient != 0:
+                side = drive if ax_coefficient > 0 else brake
+                side.append((rhs / abs(ax_coefficient), abs(ay_coefficient) / abs(ax_coefficient)))
+        return tuple(drive), tuple(brake)
+
+    def radius_along(self, v0: float, directions: np.ndarray) -> np.ndarray:
+        """Distance (n,) m/s^2 from the origin to the envelope's boundary along ``directions``
+        (n,) rad (0 = u_x > 0, pi/2 = u_y > 0) at initial speed ``v0`` (m/s): the ellipse, the
+        polygon and the a_min / a_max bounds, whichever is nearest."""
+        c, s = np.cos(directions), np.sin(directions)
+        radius = 1.0 / np.sqrt((c / self.alpha) ** 2 + (s / self.beta) ** 2)
+        for row, b in zip(self.polygon_matrix, self.polygon_rhs, strict=True):
+            along = row[0] * c + row[1] * s
+            radius = np.where(along > 0, np.minimum(radius, b / np.maximum(along, 1e-12)), radius)
+        radius = np.where(c > 0, np.minimum(radius, self.a_max(v0) / np.maximum(c, 1e-12)), radius)
+        return np.where(c < 0, np.minimum(radius, self.a_min(v0) / np.minimum(c, -1e-12)), radius)
+
+    @property
+    def margin_names(self) -> tuple[str, ...]:
+        """The names of :meth:`margins`' columns: the ellipse, each polygon row, the bounds."""
+        rows = tuple(f"polygon_{k + 1}" for k in range(len(self.polygon_b)))
+        return ("ellipse", *rows, "a_min", "a_max")
 
     def a_min(self, v0):
         """Lower bound of u_x at initial speed v0 (m/s), m/s^2 (paper Fig. 4)."""
@@ -92,7 +144,7 @@ class AccelerationEnvelope:
     def margins(self, controls, v0: float) -> np.ndarray:
         """Margin of each constraint for controls (..., 2) [u_x, u_y] in m/s^2 at speed v0.
 
-        Returns (..., 5) in the order of ``MARGIN_NAMES``: ellipse ``1 - (u_x/alpha)^2 -
+        Returns (..., 3 + m) in the order of :attr:`margin_names`: ellipse ``1 - (u_x/alpha)^2 -
         (u_y/beta)^2`` (dimensionless), polygon rows ``b - A u`` and ``u_x - a_min``,
         ``a_max - u_x`` (m/s^2). Negative means violated.
         """

@@ -9,7 +9,8 @@ acceleration set leaves at that normal acceleration, a backward pass brakes the 
 
 Under the planners' envelope (:func:`qss_profile`): the lateral limit is v^2 |kappa| <= beta
 (the envelope's lateral semi-axis at the road's mu), the forward pass accelerates with what
-the friction ellipse leaves, capped by a_max(v), the backward pass brakes with a_min(v).
+the friction ellipse and the polygon leave, capped by a_max(v), the backward pass brakes the
+same way, capped by a_min(v).
 Under the car's own g-g-v diagram (:mod:`limit`): :func:`limits_profile`.
 """
 
@@ -90,16 +91,22 @@ def limited_speeds(
 
     limit = np.asarray(lateral_limit, dtype=float).tolist()
 
-    def available(i, v, bound, share):
+    room_lines = envelope.tangential_room_lines()
+
+    def available(i, v, bound, share, side):
         lateral = min((v / limit[i]) ** 2, 1.0)
         ellipse = envelope.alpha * math.sqrt(1.0 - lateral**2)
-        return share * min(ellipse, abs(float(bound(v))))
+        lateral_acc = lateral * envelope.beta
+        polygon = min(
+            (at_zero - slope * lateral_acc for at_zero, slope in room_lines[side]), default=math.inf
+        )
+        return share * min(ellipse, max(polygon, 0.0), abs(float(bound(v))))
 
     return speed_passes(
         s,
         lateral_limit,
-        lambda i, v: available(i, v, envelope.a_max, 1.0),
-        lambda i, v: available(i, v, envelope.a_min, braking_share),
+        lambda i, v: available(i, v, envelope.a_max, 1.0, 0),
+        lambda i, v: available(i, v, envelope.a_min, braking_share, 1),
         start_speed,
     )
 

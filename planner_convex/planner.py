@@ -208,10 +208,11 @@ class ScpPlanner:
             return self._fail(request, "invalid request", "state is not finite", start)
         env = request.envelope
         x0 = np.concatenate([request.state, [0.0]])
+        polygon_matrix, polygon_rhs = env.padded_polygon()
         fixed = {
             "inv_axes": np.tile([1.0 / env.alpha, 1.0 / env.beta], (self.steps, 1)),
-            "poly_a": env.polygon_matrix,
-            "poly_b": env.polygon_rhs,
+            "poly_a": polygon_matrix,
+            "poly_b": polygon_rhs,
             "a_min": np.array(request.a_min),
             "a_max": np.array(request.a_max),
         }

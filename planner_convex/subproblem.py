@@ -37,6 +37,7 @@ from cvxpy.cvxcore.python import canonInterface
 from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
 
 from nearlimit.cost import MpcWeights
+from nearlimit.envelope import POLYGON_ROWS
 from nearlimit.planning import DI
 from planner_convex.linearize import CONTROL_JACOBIAN_ENTRIES, STATE_JACOBIAN_ENTRIES
 
@@ -95,7 +96,8 @@ def parameter_shapes(steps: int, obstacle_slots: int) -> dict[str, tuple[int, ..
     (K - 1, len(STATE_JACOBIAN_ENTRIES)): A_k's entries there, k = 1..K-1; control_gain
     (K, len(CONTROL_JACOBIAN_ENTRIES)): B_k's, k = 0..K-1; offset (K - 1, 7): c_k, k = 1..K-1;
     ax, bx, ay, by (K,): the reference lines; v_max (K,) m/s; inv_axes (K, 2): 1 / (alpha,
-    beta); poly_a (2, 2), poly_b (2,): the polygon; a_min, a_max (): m/s^2; g0, gx, gy
+    beta); poly_a (POLYGON_ROWS, 2), poly_b (POLYGON_ROWS,): the polygon, padded
+    (:meth:`nearlimit.envelope.AccelerationEnvelope.padded_polygon`); a_min, a_max (): m/s^2; g0, gx, gy
     (K, slots): the parabolas' tangent planes; x_bar (K, 7) (states 1..K), u_bar (K, 2): the
     linearization point; road_nx, road_ny, road_lo, road_hi (K,): the corridor
     (:func:`nearlimit.corridor.road_corridor`). Per-stage rows are stages 1..K for states
@@ -110,7 +112,7 @@ def parameter_shapes(steps: int, obstacle_slots: int) -> dict[str, tuple[int, ..
         "ax": (K,), "bx": (K,), "ay": (K,), "by": (K,),
         "v_max": (K,),
         "inv_axes": (K, 2),
-        "poly_a": (2, 2), "poly_b": (2,),
+        "poly_a": (POLYGON_ROWS, 2), "poly_b": (POLYGON_ROWS,),
         "a_min": (), "a_max": (),
         "g0": (K, slots), "gx": (K, slots), "gy": (K, slots),
         "x_bar": (K, 7), "u_bar": (K, 2),
@@ -171,7 +173,8 @@ class ConvexSubproblem:
         # the friction ellipse |(u_x / alpha, u_y / beta)| <= 1 as a cone with a constant bound
         constraints += [cp.SOC(np.ones(K), cp.multiply(p["inv_axes"], u), axis=1)]
         constraints += [
-            u @ p["poly_a"].T <= np.ones((K, 1)) @ cp.reshape(p["poly_b"], (1, 2), order="C"),
+            u @ p["poly_a"].T
+            <= np.ones((K, 1)) @ cp.reshape(p["poly_b"], (1, POLYGON_ROWS), order="C"),
             u[:, 0] >= p["a_min"],
             u[:, 0] <= p["a_max"],
         ]

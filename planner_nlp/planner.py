@@ -192,7 +192,8 @@ class NlpPlanner:
         for name, rows in layout.g_blocks:
             if name == "envelope":
                 lower.append(np.full(rows * layout.steps, -np.inf))
-                upper.append(np.tile([1.0, 0.0, 0.0][:rows], layout.steps))
+                # the ellipse's row (<= 1), then the polygon's (<= 0); none for the bicycle
+                upper.append(np.tile(np.r_[1.0, np.zeros(max(rows - 1, 0))][:rows], layout.steps))
             else:
                 lower.append(np.zeros(rows * layout.steps))
                 upper.append(np.full(rows * layout.steps, np.inf))

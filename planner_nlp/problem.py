@@ -46,7 +46,7 @@ import numpy as np
 from nearlimit.car import CarGeometry
 from nearlimit.corridor import road_corridor
 from nearlimit.cost import MpcWeights
-from nearlimit.envelope import AccelerationEnvelope
+from nearlimit.envelope import POLYGON_ROWS, AccelerationEnvelope
 from nearlimit.models import DIU, KB, double_integrator, kinematic_bicycle
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
@@ -55,7 +55,7 @@ from numerics.symbolic import casadi_numpy
 Model = Literal["double-integrator", "kinematic-bicycle"]
 SLACKS = ("O_tol", "R_tol")  # obstacle slack (eq. 14d), road-corridor slack (ours)
 ROAD_ROWS = 2  # corridor half-planes per stage (nearlimit.corridor)
-ENVELOPE_SIZE = 8  # alpha, beta, A (2x2), b (2)
+ENVELOPE_SIZE = 2 + 3 * POLYGON_ROWS  # alpha, beta, A (POLYGON_ROWS x 2), b (POLYGON_ROWS)
 RESIDUALS = ("speed", "x", "y", "obstacle", "road", "control")  # cost terms, in residual order
 
 
@@ -91,9 +91,10 @@ class Layout:
 
 
 def make_layout(model: Model, steps: int, pieces: int, order: int, slots: int) -> Layout:
-    """The layout of ``model``'s problem: 7 states, 2 controls and 3 envelope rows per stage
-    for the double integrator, 5, 2 and 0 for the bicycle."""
-    nx, nu, n_env = (7, 2, 3) if model == "double-integrator" else (5, 2, 0)
+    """The layout of ``model``'s problem: 7 states, 2 controls and 1 + POLYGON_ROWS envelope
+    rows (the ellipse, the padded polygon) per stage for the double integrator, 5, 2 and 0 for
+    the bicycle."""
+    nx, nu, n_env = (7, 2, 1 + POLYGON_ROWS) if model == "double-integrator" else (5, 2, 0)
     return Layout(steps, nx, nu, pieces, order, slots, n_env)
 
 
@@ -149,7 +150,8 @@ def stage_terms(
     corridor, on CasADi symbols.
 
     x_next: x_{k+1} (nx,); control: u_k (nu,); slacks: [O_tol_k, R_tol_k]; v_max: the stage's
-    speed target (m/s); env: (8,) [alpha, beta, A (2x2, column-major), b (2)]; reference:
+    speed target (m/s); env: (ENVELOPE_SIZE,) [alpha, beta, A (POLYGON_ROWS x 2, column-major),
+    b (POLYGON_ROWS)] (:meth:`nearlimit.envelope.AccelerationEnvelope.padded_polygon`); reference:
     sigma -> (p_X(sigma), p_Y(sigma)) in m; obstacles: (slots * 6,) parabola coefficients;
     mask: (slots,), 1 where the stage sees the slot's obstacle; road: (4,) [normal (2),
     lower, upper] of the corridor (m); root_weights: the square roots of the weights by residual
@@ -158,12 +160,13 @@ def stage_terms(
     """
     if model == "double-integrator":
         alpha, beta = env[0], env[1]
-        A = ca.reshape(env[2:6], 2, 2)
+        rows = POLYGON_ROWS
+        A = ca.reshape(env[2 : 2 + 2 * rows], rows, 2)
+        b = env[2 + 2 * rows : 2 + 3 * rows]
         ux, uy = control[DIU.UX], control[DIU.UY]
         g_env = ca.vertcat(
             (ux / alpha) ** 2 + (uy / beta) ** 2,
-            A[0, 0] * ux + A[0, 1] * uy - env[6],
-            A[1, 0] * ux + A[1, 1] * uy - env[7],
+            *(A[k, 0] * ux + A[k, 1] * uy - b[k] for k in range(rows)),
         )
         px, py, psig, pv = x_next[DI.X], x_next[DI.Y], x_next[DI.S], x_next[DI.VX]
     else:
@@ -210,7 +213,7 @@ def build_problem(
     U = ca.reshape(w[: steps * nu], nu, steps).T
     SL = ca.reshape(w[steps * nu :], len(SLACKS), steps).T
 
-    # Parameters: x0 (nx), v_max, env (alpha, beta, A (2x2), b (2)), knots, coeffs x, coeffs y, obstacles.
+    # Parameters: x0 (nx), v_max, env (alpha, beta, A, b: ENVELOPE_SIZE), knots, coeffs x, coeffs y, obstacles.
     p_x0 = ca.SX.sym("x0", nx)
     p_vmax = ca.SX.sym("v_max", steps)  # speed target per stage (one value: the paper)
     p_env = ca.SX.sym("env", ENVELOPE_SIZE)
@@ -269,7 +272,8 @@ class StageData:
 
     x0: np.ndarray  # (nx,) initial state in the model's layout, s = 0
     v_max: np.ndarray  # (K,) m/s, speed target of the states k = 1..K
-    envelope: np.ndarray  # (8,) [alpha, beta, A (column-major), b], m/s^2
+    envelope: np.ndarray  # (ENVELOPE_SIZE,) [alpha, beta, A (column-major), b], m/s^2
+    polygon_rows: int  # the envelope's own polygon rows (the others are padding, 0 u <= 1)
     obstacles: np.ndarray  # (K, slots, 6) parabola coefficients per stage and slot
     mask: np.ndarray  # (K, slots) 1 where stage k sees slot j
     road: np.ndarray  # (K, 4) corridor per stage: unit normal (2), lower, upper (m)
@@ -313,7 +317,8 @@ def stage_data(
             f"the planner was built for {layout.pieces} of order {layout.order} (use the same HorizonConfig)"
         )
     env: AccelerationEnvelope = request.envelope
-    env_vec = np.concatenate([[env.alpha, env.beta], env.polygon_matrix.T.ravel(), env.polygon_rhs])
+    polygon_matrix, polygon_rhs = env.padded_polygon()
+    env_vec = np.concatenate([[env.alpha, env.beta], polygon_matrix.T.ravel(), polygon_rhs])
     obstacles, mask = stage_parabolas(request, sigma, layout.slots, window)
     stage_sigma = np.zeros(layout.steps) if sigma is None else np.asarray(sigma)[1:]
     stage_xy = None if positions is None else np.asarray(positions)[1:]
@@ -322,6 +327,7 @@ def stage_data(
         x0=initial_state(request, model),
         v_max=np.full(layout.steps, request.v_max) if v_max is None else np.asarray(v_max),
         envelope=env_vec,
+        polygon_rows=len(env.polygon_b),
         obstacles=obstacles,
         mask=mask,
         road=np.column_stack([normals, lower, upper]),

@@ -93,7 +93,8 @@ class SqpResult:
 @dataclass(frozen=True)
 class QpPattern:
     """Which of the QP's variables and rows a solve can use: the obstacle slots some stage
-    sees, and whether the road has edges. The others are exact duplicates (an unseen slot's
+    sees, whether the road has edges, and the envelope's own polygon rows (the padding rows
+    0 u <= 1 never bind). The others are exact duplicates (an unseen slot's
     row O_tol - 0 p >= 0 is the bound O_tol >= 0; with no slot seen O_tol = 0 at the optimum;
     on a road without edges the corridor's rows, 1e4 m away, never bind and R_tol = 0), so
     leaving them out changes no step: measured on the bench's QPs, DAQP then took 76 us
@@ -101,6 +102,7 @@ class QpPattern:
 
     seen_slots: tuple[bool, ...]
     road: bool
+    polygon_rows: int
 
     def indices(self, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
         """(variables, rows) kept, indices into w and g (:class:`planner_nlp.problem.Layout`)."""
@@ -116,7 +118,8 @@ class QpPattern:
             variables.append(slack + 1)
         env_rows = steps * layout.n_env
         obstacle_rows = env_rows + layout.slots * np.arange(steps)
-        rows = [np.arange(env_rows)]
+        own_rows = min(1 + self.polygon_rows, layout.n_env)  # the ellipse and the polygon's own
+        rows = [(layout.n_env * np.arange(steps)[:, None] + np.arange(own_rows)).ravel()]
         rows += [obstacle_rows + j for j, seen in enumerate(self.seen_slots) if seen]
         if road:
             start = env_rows + steps * layout.slots
@@ -216,7 +219,9 @@ class GaussNewtonSqp:
         is below ``tolerance`` (infinity norm). ``parameters`` are the solve's per-stage
         parameters; their reference pieces are chosen again at every iterate. The slacks the
         solve's :class:`QpPattern` leaves out start, and stay, at their optimum 0."""
-        reduced = self._reduced(QpPattern(parameters.seen_slots, parameters.road_bounded))
+        reduced = self._reduced(
+            QpPattern(parameters.seen_slots, parameters.road_bounded, parameters.polygon_rows)
+        )
         keep, rows = reduced.variables, reduced.rows
         w, data = self._rollout.arrays["w"], self._qp_data.arrays
         self._rollout.arrays["x0"][:] = x0

@@ -245,7 +245,7 @@ class StageParameters:
     :meth:`select` puts in each stage the piece of p_X and p_Y holding that stage's arc
     length. ``matrix`` is the array the stage functions read (bound once, updated in place);
     ``seen_slots`` says which obstacle slots some stage sees, ``road_bounded`` whether the
-    road has edges.
+    road has edges, ``polygon_rows`` how many of the envelope's polygon rows are its own.
     """
 
     def __init__(self, layout: Layout, data: StageData, request: PlanRequest, s_index: int):
@@ -262,6 +262,7 @@ class StageParameters:
         rows[:, self._offsets["road"]] = data.road
         self.seen_slots = tuple(bool(seen) for seen in data.mask.any(axis=0))
         self.road_bounded = data.road_bounded
+        self.polygon_rows = data.polygon_rows
 
     def select(self, states: np.ndarray) -> None:
         """Put in stage k the reference piece holding the arc length of state k + 1;

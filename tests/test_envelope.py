@@ -1,5 +1,7 @@
 """The acceleration envelope: paper preset, friction scaling, margins, files, identification."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -12,7 +14,6 @@ from identification.fit import (
 )
 from identification.sampling import IdentificationConfig, hold_time_study, sample_accelerations
 from nearlimit.envelope import (
-    MARGIN_NAMES,
     AccelerationEnvelope,
     EnvelopeError,
     envelope_preset,
@@ -54,7 +55,7 @@ def test_margins_are_negative_exactly_where_violated():
         ]
     )
     m = PAPER.margins(controls, 10.0)
-    assert m.shape == (5, len(MARGIN_NAMES))
+    assert m.shape == (5, len(PAPER.margin_names))
     assert np.all(m[0] > 0)
     assert m[1, 0] < 0 and np.all(m[1, 1:] > 0)
     assert m[2, 1] == pytest.approx(-0.1) and m[2, 0] > 0
@@ -127,13 +128,19 @@ def test_shipped_envelope_lies_inside_fresh_samples_of_the_plant():
     constraint 10 % too large, beta alone say, is about what 400 samples fall short by: the
     check does not resolve it at every speed.)"""
     samples = sample_accelerations(FRESH, workers=1)
-    env, larger = identified_envelope(), identified_envelope().scaled(1.1)
+    env = identified_envelope()
+    # the shapes fitted to the samples, without the braking rows fitted to the car's g-g-v
+    # (identification.braking), which make the shipped envelope smaller still
+    sampled_fit = replace(env, polygon_a=env.polygon_a[:2], polygon_b=env.polygon_b[:2])
+    larger = sampled_fit.scaled(1.1)
     for speed in FRESH.speeds:
         m = samples.at_speed(speed)
         assert m.sum() == FRESH.samples_per_speed
         hull = hull_radius(np.column_stack([samples.ax[m], samples.ay[m]]))
         region, larger_region = _region_radius(env, speed), _region_radius(larger, speed)
-        assert larger_region == pytest.approx(1.1 * region, rel=1e-9)  # 10 % in every direction
+        fitted_region = _region_radius(sampled_fit, speed)
+        assert larger_region == pytest.approx(1.1 * fitted_region, rel=1e-9)  # 10 % everywhere
+        assert _area_share_inside(fitted_region, hull) >= AREA_INSIDE, speed
         assert _area_share_inside(region, hull) >= AREA_INSIDE, speed
         assert _area_share_inside(larger_region, hull) < AREA_INSIDE, speed
 

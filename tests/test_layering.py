@@ -20,7 +20,7 @@ ALLOWED = {
     "sim": {"numerics"},
     "nearlimit": {"numerics"},
     "controllers": {"sim", "nearlimit", "numerics"},
-    "identification": {"sim", "nearlimit", "numerics"},
+    "identification": {"limit", "sim", "nearlimit", "numerics"},
     "limit": {"sim", "nearlimit", "numerics"},
     "planner_nlp": {"nearlimit", "numerics"},
     "planner_convex": {"nearlimit", "numerics"},

@@ -4,6 +4,7 @@ by random sampling of the plant."""
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 
@@ -11,8 +12,10 @@ def _cmd_envelope_identify(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from experiments.envelope_figures import plot_all
+    from identification.braking import fit_braking_rows
     from identification.fit import fit_envelope
     from identification.sampling import IdentificationConfig, sample_accelerations
+    from limit.lap import ggv_for
     from nearlimit import __version__
     from sim.vehicle import VehicleParams
 
@@ -43,13 +46,19 @@ def _cmd_envelope_identify(args: argparse.Namespace) -> int:
         for p in fit.per_speed
     ]
     fit.envelope.metadata["gamma_r2"] = fit.gamma_r2
+    fit = replace(
+        fit, envelope=fit_braking_rows(fit.envelope, ggv_for(args.mu), max(config.speeds))
+    )
+    envelope = fit.envelope
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fit.envelope.save(out)
-    e = fit.envelope
-    print(
-        f"alpha {e.alpha:.2f}  beta {e.beta:.2f} m/s^2   polygon {e.polygon_a[0][0]:.2f} u_x +- u_y <= {e.polygon_b[0]:.2f}"
+    envelope.save(out)
+    e = envelope
+    rows = "   ".join(
+        f"{a:+.2f} u_x {c:+.2f} u_y <= {b:.2f}"
+        for (a, c), b in zip(e.polygon_a, e.polygon_b, strict=True)
     )
+    print(f"alpha {e.alpha:.2f}  beta {e.beta:.2f} m/s^2   polygon {rows}")
     print("a_min(v0) = " + " + ".join(f"{c:+.5f} v0^{i}" for i, c in enumerate(e.a_min_coeffs)))
     print("a_max(v0) = " + " + ".join(f"{c:+.5f} v0^{i}" for i, c in enumerate(e.a_max_coeffs)))
     print(f"gamma {e.gamma:.3f} rad/m (R^2 {fit.gamma_r2:.3f})")
