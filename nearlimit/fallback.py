@@ -134,11 +134,13 @@ def grip_braking(
     At speed v where the path's lateral limit is v_lat = sqrt(a_lat / |kappa|) (the request's
     speed-limit samples), cornering takes the share (v / v_lat)^2 of the lateral semi-axis,
     plus ``lateral_share`` (of beta) kept for a swerve off the path over the first
-    ``share_distance`` m (:mod:`nearlimit.emergency`), and braking may use alpha sqrt(1 - share^2) of the envelope, at most |a_min(v)|: braking
+    ``share_distance`` m (:mod:`nearlimit.emergency`), and braking may use alpha sqrt(1 - share^2) of the envelope, at most |a_min(v)| and what the
+    polygon's braking rows leave at that lateral acceleration: braking
     harder in a curve would take the grip the car needs to stay on it (the friction ellipse
     of paper eq. (11e)). Where the curve asks for all of it, ``GRIP_BRAKING_FLOOR`` |a_min|
     is kept so that the car still slows down."""
     env, dt = request.envelope, request.step / substeps
+    braking_rows = env.tangential_room_lines()[1]
     sigma, v = 0.0, max(request.v0, 0.0)
     sigmas, speeds = [sigma], [v]
     for _ in range(request.steps):
@@ -147,7 +149,10 @@ def grip_braking(
             swerving = sigma < share_distance
             share = min((v / max(limit, 1e-6)) ** 2 + lateral_share * swerving, 1.0)
             full = abs(float(env.a_min(v)))
-            decel = max(min(env.alpha * np.sqrt(1.0 - share**2), full), GRIP_BRAKING_FLOOR * full)
+            lateral = share * env.beta
+            polygon = min((room - slope * lateral for room, slope in braking_rows), default=full)
+            room = min(env.alpha * np.sqrt(1.0 - share**2), max(polygon, 0.0), full)
+            decel = max(room, GRIP_BRAKING_FLOOR * full)
             v_next = max(v - decel * dt, 0.0)
             sigma += 0.5 * (v + v_next) * dt
             v = v_next

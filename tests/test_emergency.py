@@ -41,18 +41,31 @@ def test_the_half_cosine_peaks_at_the_lateral_acceleration_it_was_given():
     assert np.all(np.diff(offset) >= 0.0)  # no overshoot: the offset only moves toward 2 m
 
 
+def _polygon_braking(lateral: float) -> float:
+    """The braking (m/s^2) the envelope's polygon rows that bound u_x < 0 leave at |u_y| =
+    ``lateral``: c a + |e| |u_y| <= b for a row (-c, e) with c > 0."""
+    rows = [
+        (-row[0], abs(row[1]), b)
+        for row, b in zip(ENV.polygon_a, ENV.polygon_b, strict=True)
+        if row[0] < 0
+    ]
+    return min((b - e * lateral) / c for c, e, b in rows)
+
+
 def test_braking_gives_way_to_the_swerve_as_the_friction_ellipse_says():
-    # On a straight: alpha sqrt(1 - share^2) while the swerve lasts (its first 20 m), then
-    # the hardest braking, alpha or |a_min(v)| whichever is smaller.
+    # On a straight: alpha sqrt(1 - share^2) while the swerve lasts (its first 20 m), or what
+    # the polygon's braking rows leave at that lateral acceleration, then the hardest braking,
+    # alpha, the braking rows or |a_min(v)|, whichever is smallest.
     state = np.array([0.0, 0.0, 0.0, 25.0, 0.0, 0.0])
     request = prepare_request(state, ROAD, ENV, 1.0, (), road_half_width=5.0)
     sigma, speed = grip_braking(request, lateral_share=0.6, share_distance=20.0)
     decel = -np.diff(speed) / request.step
     swerving = sigma[1:] < 20.0
     # (the straight's speed limit is finite: its cornering share is 8e-5 at 25 m/s, not 0)
-    assert decel[swerving] == pytest.approx(ENV.alpha * np.sqrt(1.0 - 0.6**2), rel=1e-4)
+    while_swerving = min(ENV.alpha * np.sqrt(1.0 - 0.6**2), _polygon_braking(0.6 * ENV.beta))
+    assert decel[swerving] == pytest.approx(while_swerving, rel=1e-3)
     after = ~swerving & (speed[1:] > 0.0) & (sigma[:-1] >= 20.0)
-    hardest = np.minimum(ENV.alpha, np.abs(ENV.a_min(speed[1:][after])))
+    hardest = np.minimum(min(ENV.alpha, _polygon_braking(0.0)), np.abs(ENV.a_min(speed[1:][after])))
     assert decel[after] == pytest.approx(hardest, rel=0.02)  # a_min varies within the step
 
 

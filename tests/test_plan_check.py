@@ -168,9 +168,11 @@ def test_the_emergency_plan_passes_whenever_the_previous_plan_did():
     emergency = guard.plan(_request(wall, time=0.2, speed=20.0))
     assert emergency.emergency
     assert check_plan(emergency, ROAD, 5.0, wall, CAR).safe
-    # Hardest braking the envelope allows on a straight: the friction ellipse's alpha or
-    # a_min(v0), whichever is smaller (at 20 m/s, alpha), integrated over 0.2 s.
-    expected = -min(ENV.alpha, abs(ENV.a_min(20.0)))
+    # Hardest braking the envelope allows on a straight: the friction ellipse's alpha, the
+    # polygon's braking rows at u_y = 0 (b / c for a row -c u_x +- u_y <= b) or a_min(v0),
+    # whichever is smallest (at 20 m/s, the rows), integrated over 0.2 s.
+    rows = [b / -row[0] for row, b in zip(ENV.polygon_a, ENV.polygon_b, strict=True) if row[0] < 0]
+    expected = -min(ENV.alpha, *rows, abs(ENV.a_min(20.0)))
     assert np.diff(emergency.speed)[0] / 0.2 == pytest.approx(expected, rel=2e-3)
 
 
