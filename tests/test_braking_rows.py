@@ -5,26 +5,15 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from envelope_margins import radius_by_margins
 from hypothesis import given
 from hypothesis import strategies as st
 
 from identification.braking import DIRECTIONS, LOWEST_SPEED, fit_braking_rows
 from limit.ggv import GGVDiagram, shipped_ggv
-from nearlimit.envelope import AccelerationEnvelope, identified_envelope, paper_envelope
+from nearlimit.envelope import identified_envelope, paper_envelope
 
 BRAKING = np.cos(DIRECTIONS) < 0
-
-
-def _radius_by_margins(envelope: AccelerationEnvelope, speed: float, directions) -> np.ndarray:
-    """The envelope's boundary along ``directions`` by bisection on its margins (>= 0 inside):
-    independent of :meth:`AccelerationEnvelope.radius_along`."""
-    unit = np.column_stack([np.cos(directions), np.sin(directions)])
-    lo, hi = np.zeros(len(unit)), np.full(len(unit), 50.0)
-    for _ in range(50):
-        mid = (lo + hi) / 2
-        inside = np.all(envelope.margins(mid[:, None] * unit, speed) >= 0, axis=1)
-        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
-    return lo
 
 
 @pytest.mark.parametrize("speed", [10.0, 11.7, 15.0, 20.0, 23.3, 30.0, 37.1, 40.0])
@@ -36,12 +25,12 @@ def test_shipped_envelope_brakes_inside_the_cars_ggv(speed):
     ggv, envelope = shipped_ggv(), identified_envelope()
     directions = DIRECTIONS[BRAKING]
     car = ggv.radius_along(speed, directions)
-    assert np.max(_radius_by_margins(envelope, speed, directions) / car) <= 1.003
+    assert np.max(radius_by_margins(envelope, speed, directions) / car) <= 1.003
     paper_rows = replace(
         envelope, polygon_a=envelope.polygon_a[:2], polygon_b=envelope.polygon_b[:2]
     )
     at_150 = np.radians([150.0, -150.0])
-    ratio = _radius_by_margins(paper_rows, speed, at_150) / ggv.radius_along(speed, at_150)
+    ratio = radius_by_margins(paper_rows, speed, at_150) / ggv.radius_along(speed, at_150)
     assert np.all(ratio > 1.15)
 
 
@@ -66,14 +55,14 @@ def test_fitted_rows_are_inside_and_as_large_as_inside_allows(braking_radius):
     directions = DIRECTIONS[BRAKING]
     for speed in (LOWEST_SPEED, 20.0, 40.0):
         car = ggv.radius_along(speed, directions)
-        assert np.max(_radius_by_margins(fitted, speed, directions) / car) <= 1 + 1e-6
+        assert np.max(radius_by_margins(fitted, speed, directions) / car) <= 1 + 1e-6
     slope = -fitted.polygon_a[2][0]
     looser = replace(
         fitted, polygon_b=(*fitted.polygon_b[:2], *(1.01 * np.array(fitted.polygon_b[2:])))
     )
     assert slope > 0
     car = ggv.radius_along(20.0, directions)
-    assert np.max(_radius_by_margins(looser, 20.0, directions) / car) > 1.001
+    assert np.max(radius_by_margins(looser, 20.0, directions) / car) > 1.001
 
 
 def test_an_envelope_inside_already_is_left_as_it_is():

@@ -4,9 +4,10 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from envelope_margins import radius_by_margins
 
 from identification.fit import (
-    UNIT,
+    DIRECTIONS,
     boundary_share_inside,
     fit_envelope,
     hull_radius,
@@ -104,15 +105,8 @@ AREA_INSIDE = 0.95
 
 
 def _region_radius(envelope: AccelerationEnvelope, speed: float) -> np.ndarray:
-    """Distance from the origin to the envelope's boundary along the 720 directions of
-    identification.fit, by bisection on the planners' own constraints (margins >= 0): the
-    region is convex and holds the origin, so along each ray it is one segment from 0."""
-    lo, hi = np.zeros(len(UNIT)), np.full(len(UNIT), 50.0)
-    for _ in range(50):
-        mid = (lo + hi) / 2
-        inside = np.all(envelope.margins(mid[:, None] * UNIT, speed) >= 0, axis=1)
-        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
-    return lo
+    """The envelope's boundary along the 720 directions of identification.fit."""
+    return radius_by_margins(envelope, speed, DIRECTIONS)
 
 
 def _area_share_inside(region: np.ndarray, hull: np.ndarray) -> float:
