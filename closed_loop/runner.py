@@ -33,6 +33,7 @@ from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.horizon import HorizonConfig, prepare_request
 from nearlimit.obstacles import CircleObstacle, PlacedObstacle, place_obstacle
 from nearlimit.path import ReferencePath
+from nearlimit.plan_acceleration import beyond_grip, planned_acceleration
 from nearlimit.plan_check import check_plan
 from nearlimit.planning import DI, Plan, Planner, PlanRequest
 from sim.plant import Plant, PlantOutputs, PlantStateError, S
@@ -123,6 +124,8 @@ class RunResult:
     unsafe_plans_driven: int  # plans tracked that fail the plan check (nearlimit.plan_check)
     plans_rejected: int  # plans the safety guard rejected before returning another
     emergency_plans: int  # the safety guard's emergency braking plans driven
+    max_plan_acceleration: float  # m/s^2, the hardest any driven plan's motion accelerates
+    plans_beyond_grip: int  # driven plans asking for more than the envelope gives (GRIP_EXCESS)
     solve_times: np.ndarray  # (plans,) s
     path: ReferencePath
     obstacles: tuple[CircleObstacle, ...]
@@ -170,7 +173,8 @@ def run_closed_loop(
         place_obstacle(o, path, margins) for o in obstacles if not o.moving
     )
     moving = tuple(o for o in obstacles if o.moving)
-    unsafe, rejected, emergencies = 0, 0, 0
+    unsafe, rejected, emergencies, beyond = 0, 0, 0, 0
+    peak_acceleration = 0.0
     start_xy = path.position(0.0)
     state = plant.rolling_state(
         start_speed, x=float(start_xy[0]), y=float(start_xy[1]), psi=float(path.heading_at(0.0))
@@ -237,6 +241,8 @@ def run_closed_loop(
             rejected += len(plan.rejected)
             emergencies += plan.emergency
             unsafe += not check_plan(plan, path, half_width, tuple(obstacles), car).safe
+            peak_acceleration = max(peak_acceleration, *planned_acceleration(plan), 0.0)
+            beyond += beyond_grip(plan, request.envelope)
         control = controller.step(state, plan, t)
         outputs = plant.outputs(state, control.inputs)
         record = StepRecord(
@@ -281,6 +287,8 @@ def run_closed_loop(
         unsafe_plans_driven=unsafe,
         plans_rejected=rejected,
         emergency_plans=emergencies,
+        max_plan_acceleration=float(peak_acceleration),
+        plans_beyond_grip=beyond,
         solve_times=np.array(solve_times),
         path=path,
         obstacles=tuple(obstacles),

@@ -47,6 +47,8 @@ class RunSummary:
     unsafe_plans_driven: int  # driven plans that fail the plan check (must be 0 for MPCs)
     plans_rejected: int  # plans the safety guard rejected
     emergency_plans: int  # emergency braking plans driven
+    max_plan_acceleration_mps2: float  # the hardest a driven plan's own motion accelerates
+    plans_beyond_grip: int  # driven plans asking for more than 1.1x the envelope's reach
     blocked_by: int | None  # 1-based obstacle the car stopped in front of (end_reason stalled)
 
     def to_dict(self) -> dict:
@@ -156,5 +158,7 @@ def summarize(
         unsafe_plans_driven=result.unsafe_plans_driven,
         plans_rejected=result.plans_rejected,
         emergency_plans=result.emergency_plans,
+        max_plan_acceleration_mps2=result.max_plan_acceleration,
+        plans_beyond_grip=result.plans_beyond_grip,
         blocked_by=blocking_obstacle(result, clearances),
     )

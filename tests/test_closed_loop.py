@@ -276,6 +276,10 @@ def test_a_planner_that_always_fails_still_yields_a_complete_run(tmp_path):
     # would end the run at about 8.4 s, so the 8 s time limit comes first.
     assert summary.end_reason == "time_limit" and summary.sim_time_s == pytest.approx(8.0)
     assert not summary.finished and summary.lap_time_ratio_to_qss is None
+    # Its plans brake at 3 m/s^2 along the reference from at most 10 m/s: on the R = 20 m
+    # arc at most hypot(3, 10^2 / 20) = 5.83 m/s^2, and at least the braking itself.
+    assert 3.0 - 1e-6 <= summary.max_plan_acceleration_mps2 <= np.hypot(3.0, 10.0**2 / 20.0) + 0.05
+    assert summary.plans_beyond_grip == 0
 
 
 def test_a_car_that_stops_ends_the_run_as_stalled(tmp_path):
