@@ -67,7 +67,9 @@ def largest_rhs(
     return rhs
 
 
-def with_braking_rows(envelope: AccelerationEnvelope, slope: float, rhs: float) -> AccelerationEnvelope:
+def with_braking_rows(
+    envelope: AccelerationEnvelope, slope: float, rhs: float
+) -> AccelerationEnvelope:
     """``envelope`` with the rows ``-slope u_x +- u_y <= rhs`` added to its polygon."""
     return replace(
         envelope,
@@ -79,7 +81,9 @@ def with_braking_rows(envelope: AccelerationEnvelope, slope: float, rhs: float) 
 def _area(envelope: AccelerationEnvelope, speeds: np.ndarray) -> float:
     """The envelope's area (m^2/s^4) summed over ``speeds``."""
     step = 2 * np.pi / len(DIRECTIONS)
-    return sum(0.5 * step * float(np.sum(envelope.radius_along(v, DIRECTIONS) ** 2)) for v in speeds)
+    return sum(
+        0.5 * step * float(np.sum(envelope.radius_along(v, DIRECTIONS) ** 2)) for v in speeds
+    )
 
 
 def fit_braking_rows(
@@ -87,7 +91,8 @@ def fit_braking_rows(
 ) -> AccelerationEnvelope:
     """``envelope`` with the braking rows of the module docstring fitted inside ``ggv`` (the
     car's diagram at the envelope's mu) up to ``top_speed`` (m/s); unchanged when its braking
-    half is inside already. Metadata ``braking_rows`` records the fit."""
+    half is inside already. Metadata ``braking_rows`` records which, and the fit (a new
+    metadata dict: ``envelope``'s own is left as it is)."""
     if not np.isclose(ggv.mu, envelope.mu_ref):
         raise ValueError(
             f"the g-g-v diagram is at mu = {ggv.mu}, the envelope at mu = {envelope.mu_ref}"
@@ -99,18 +104,19 @@ def fit_braking_rows(
         return 0.0 if rhs <= 0 else _area(with_braking_rows(envelope, slope, rhs), speeds)
 
     if largest_rhs(envelope, ggv, float(_SLOPES[0]), speeds) == np.inf:
-        return envelope
+        return replace(envelope, metadata={**envelope.metadata, "braking_rows": {"added": False}})
     best = int(np.argmax([area(float(c)) for c in _SLOPES]))
     low, high = _SLOPES[max(best - 1, 0)], _SLOPES[min(best + 1, len(_SLOPES) - 1)]
     refined = minimize_scalar(lambda c: -area(c), bounds=(low, high), method="bounded")
     slope = float(refined.x)
     rhs = largest_rhs(envelope, ggv, slope, speeds)
     fitted = with_braking_rows(envelope, slope, rhs)
-    fitted.metadata["braking_rows"] = {
+    record = {
+        "added": True,
         "slope": slope,
         "rhs_mps2": rhs,
         "ggv_fingerprint": ggv.fingerprint(),
         "speeds_mps": [float(v) for v in speeds],
         "area_kept": _area(fitted, speeds) / _area(envelope, speeds),
     }
-    return fitted
+    return replace(fitted, metadata={**envelope.metadata, "braking_rows": record})

@@ -5,7 +5,7 @@ Feasible accelerations (u_x, u_y) in the vehicle frame satisfy, paper eqs. (8)-(
 - the friction ellipse ``(u_x / alpha)^2 + (u_y / beta)^2 <= 1``;
 - the polygon ``A [u_x, u_y] <= b``: the paper's two rows bound driving while turning; an
   identified envelope adds two that bound braking while turning (the car's own g-g-v diagram,
-  :func:`identification.fit.fit_braking_rows`), at most :data:`POLYGON_ROWS` in all;
+  :func:`identification.braking.fit_braking_rows`), at most :data:`POLYGON_ROWS` in all;
 - the speed-dependent bounds ``a_min(v0) <= u_x <= a_max(v0)``, polynomials in the initial
   longitudinal speed v0 (coefficients lowest order first);
 

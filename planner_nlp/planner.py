@@ -193,7 +193,7 @@ class NlpPlanner:
             if name == "envelope":
                 lower.append(np.full(rows * layout.steps, -np.inf))
                 # the ellipse's row (<= 1), then the polygon's (<= 0); none for the bicycle
-                upper.append(np.tile(np.r_[1.0, np.zeros(max(rows - 1, 0))][:rows], layout.steps))
+                upper.append(np.tile(np.where(np.arange(rows) == 0, 1.0, 0.0), layout.steps))
             else:
                 lower.append(np.zeros(rows * layout.steps))
                 upper.append(np.full(rows * layout.steps, np.inf))

@@ -67,7 +67,9 @@ def test_fitted_rows_are_inside_and_as_large_as_inside_allows(braking_radius):
 
 def test_an_envelope_inside_already_is_left_as_it_is():
     envelope = paper_envelope()
-    assert fit_braking_rows(envelope, _circle_ggv(12.0, 12.0), top_speed=40.0) == envelope
+    kept = fit_braking_rows(envelope, _circle_ggv(12.0, 12.0), top_speed=40.0)
+    assert kept == envelope and kept.metadata["braking_rows"] == {"added": False}
+    assert "braking_rows" not in envelope.metadata  # the caller's envelope is not touched
 
 
 def test_a_diagram_at_another_friction_is_refused():

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
+from envelope_margins import radius_by_margins
 
 from experiments.cli import build_parser, main
 from experiments.planners import AVAILABLE
 from experiments.scenario import BUILTIN, load_scenario
+from identification.braking import DIRECTIONS
+from limit.lap import ggv_for
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.qss import qss_profile
 
@@ -36,6 +40,20 @@ def test_run_takes_the_envelope_file_identify_writes_and_the_mu_flag(identified_
     assert summary["qss_lap_time_s"] == pytest.approx(expected, rel=1e-9)
     at_mu_1 = qss_profile(path, envelope.scaled(1.0), summary_start_speed(path)).lap_time
     assert abs(at_mu_1 - expected) > 0.5
+
+
+def test_identify_keeps_braking_inside_the_cars_ggv_at_its_mu(identified_file):
+    """identify fits the braking rows on the car's g-g-v at the file's mu (0.8): its braking
+    half is inside that diagram (on the planners' own margins) at the fit's speeds. (400
+    samples reach less far than the car: this small fit is inside already, and says so.)"""
+    envelope = AccelerationEnvelope.load(identified_file)
+    added = envelope.metadata["braking_rows"]["added"]
+    assert len(envelope.polygon_b) == (4 if added else 2)
+    ggv = ggv_for(0.8)
+    directions = DIRECTIONS[np.cos(DIRECTIONS) < 0]
+    for speed in (10.0, 20.0, 40.0):
+        inner = radius_by_margins(envelope, speed, directions)
+        assert np.max(inner / ggv.radius_along(speed, directions)) <= 1 + 1e-6
 
 
 def summary_start_speed(_path) -> float:

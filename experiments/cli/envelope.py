@@ -49,11 +49,10 @@ def _cmd_envelope_identify(args: argparse.Namespace) -> int:
     fit = replace(
         fit, envelope=fit_braking_rows(fit.envelope, ggv_for(args.mu), max(config.speeds))
     )
-    envelope = fit.envelope
+    e = fit.envelope
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    envelope.save(out)
-    e = envelope
+    e.save(out)
     rows = "   ".join(
         f"{a:+.2f} u_x {c:+.2f} u_y <= {b:.2f}"
         for (a, c), b in zip(e.polygon_a, e.polygon_b, strict=True)
