@@ -94,3 +94,17 @@ def test_polygon_room_matches_a_search_on_the_margins(lateral):
             inside = np.all(envelope.margins(controls, 20.0)[:, polygon] >= 0)
             lo, hi = (mid, hi) if inside else (lo, mid)
         assert max(room, 0.0) == pytest.approx(lo, abs=1e-9)
+
+
+@given(
+    speed=st.floats(5.0, 40.0),
+    directions=st.lists(st.floats(-np.pi, np.pi), min_size=1, max_size=20),
+)
+def test_envelope_radius_matches_a_search_on_its_margins(speed, directions):
+    """AccelerationEnvelope.radius_along (closed form over its constraints) against the
+    bisection on the margins, for the shipped envelope with its four rows and the paper's."""
+    for envelope in (identified_envelope(), paper_envelope()):
+        expected = radius_by_margins(envelope, speed, directions)
+        assert envelope.radius_along(speed, np.array(directions)) == pytest.approx(
+            expected, abs=1e-9
+        )

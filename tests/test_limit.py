@@ -7,6 +7,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
@@ -175,3 +177,20 @@ def test_a_ggv_file_round_trips_and_a_bad_one_names_the_field(tmp_path):
     data["radii"] = data["radii"][:-1]
     with pytest.raises(GGVError, match=r"radii must be \(speeds, directions\)"):
         GGVDiagram.from_dict(data)
+
+
+@given(speed=st.floats(5.0, 45.0), direction=st.floats(-np.pi, np.pi))
+def test_ggv_radius_along_a_ray_lies_on_the_boundary_edge(speed, direction):
+    """GGVDiagram.radius_along: the ray's point lies on the edge between the two boundary
+    vertices about it (their cross product with it vanishes), and at the grid's own
+    directions it is the radius itself."""
+    ggv = shipped_ggv()
+    vertices = ggv.boundary(speed)
+    grid = np.asarray(ggv.directions)
+    radius = ggv.radius_along(speed, np.array([direction]))[0]
+    point = radius * np.array([np.cos(direction), np.sin(direction)])
+    start = (np.searchsorted(grid, direction, side="right") - 1) % len(grid)
+    a, b = vertices[start], vertices[(start + 1) % len(grid)]
+    edge, offset = b - a, point - a
+    assert edge[0] * offset[1] - edge[1] * offset[0] == pytest.approx(0.0, abs=1e-9)
+    assert ggv.radius_along(speed, grid) == pytest.approx(ggv.radii_at(speed), abs=1e-12)
