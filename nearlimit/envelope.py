@@ -86,16 +86,16 @@ class AccelerationEnvelope:
     def tangential_room_lines(self) -> tuple[tuple[tuple[float, float], ...], ...]:
         """What the polygon leaves along u_x at lateral acceleration ``|u_y|``, as lines
         ``room = at_zero - slope |u_y|`` (m/s^2, dimensionless): (the rows bounding u_x >= 0,
-        the rows bounding braking -u_x >= 0), each row taken at the sign of u_y that binds it.
-        A side no row bounds has no lines."""
-        drive, brake = [], []
+        the rows bounding braking -u_x >= 0), each row taken at the sign of u_y that binds it;
+        a symmetric pair of rows (+- u_y) gives one line. A side no row bounds has no lines."""
+        drive, brake = set(), set()
         for (ax_coefficient, ay_coefficient), rhs in zip(
             self.polygon_a, self.polygon_b, strict=True
         ):
             if ax_coefficient != 0:
                 side = drive if ax_coefficient > 0 else brake
-                side.append((rhs / abs(ax_coefficient), abs(ay_coefficient) / abs(ax_coefficient)))
-        return tuple(drive), tuple(brake)
+                side.add((rhs / abs(ax_coefficient), abs(ay_coefficient) / abs(ax_coefficient)))
+        return tuple(sorted(drive)), tuple(sorted(brake))
 
     def radius_along(self, v0: float, directions: np.ndarray) -> np.ndarray:
         """Distance (n,) m/s^2 from the origin to the envelope's boundary along ``directions``

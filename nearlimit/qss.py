@@ -92,15 +92,14 @@ def limited_speeds(
     limit = np.asarray(lateral_limit, dtype=float).tolist()
 
     room_lines = envelope.tangential_room_lines()
+    alpha, beta = envelope.alpha, envelope.beta
 
     def available(i, v, bound, share, side):
         lateral = min((v / limit[i]) ** 2, 1.0)
-        ellipse = envelope.alpha * math.sqrt(1.0 - lateral**2)
-        lateral_acc = lateral * envelope.beta
-        polygon = min(
-            (at_zero - slope * lateral_acc for at_zero, slope in room_lines[side]), default=math.inf
-        )
-        return share * min(ellipse, max(polygon, 0.0), abs(float(bound(v))))
+        room = min(alpha * math.sqrt(1.0 - lateral**2), abs(float(bound(v))))
+        for at_zero, slope in room_lines[side]:
+            room = min(room, max(at_zero - slope * beta * lateral, 0.0))
+        return share * room
 
     return speed_passes(
         s,
