@@ -241,8 +241,9 @@ def run_closed_loop(
             rejected += len(plan.rejected)
             emergencies += plan.emergency
             unsafe += not check_plan(plan, path, half_width, tuple(obstacles), car).safe
-            peak_acceleration = max(peak_acceleration, *planned_acceleration(plan), 0.0)
-            beyond += beyond_grip(plan, request.envelope)
+            acceleration = planned_acceleration(plan)
+            peak_acceleration = max(peak_acceleration, float(np.max(acceleration, initial=0.0)))
+            beyond += beyond_grip(acceleration, request.envelope)
         control = controller.step(state, plan, t)
         outputs = plant.outputs(state, control.inputs)
         record = StepRecord(

@@ -37,8 +37,8 @@ def envelope_reach(envelope: AccelerationEnvelope) -> float:
     return max(envelope.alpha, envelope.beta)
 
 
-def beyond_grip(plan: Plan, envelope: AccelerationEnvelope) -> bool:
-    """Whether the plan asks somewhere for more than :data:`GRIP_EXCESS` times the reach of
-    ``envelope`` (already scaled to the road's mu)."""
-    acceleration = planned_acceleration(plan)
+def beyond_grip(acceleration: np.ndarray, envelope: AccelerationEnvelope) -> bool:
+    """Whether a plan whose :func:`planned_acceleration` is ``acceleration`` (n,) m/s^2 asks
+    somewhere for more than :data:`GRIP_EXCESS` times the reach of ``envelope`` (already
+    scaled to the road's mu)."""
     return bool(acceleration.size and acceleration.max() > GRIP_EXCESS * envelope_reach(envelope))

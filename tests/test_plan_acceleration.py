@@ -64,11 +64,11 @@ def test_beyond_grip_is_judged_against_the_envelope_at_the_roads_friction():
         angle = theta * np.arange(16)
         plan = _plan(radius * np.column_stack([np.cos(angle), np.sin(angle)]))
         assert planned_acceleration(plan).max() == pytest.approx(share * reach, rel=1e-9)
-        assert beyond_grip(plan, ENV) is beyond
-        assert beyond_grip(plan, ENV.scaled(0.5)) is True
+        assert beyond_grip(planned_acceleration(plan), ENV) is beyond
+        assert beyond_grip(planned_acceleration(plan), ENV.scaled(0.5)) is True
     assert pytest.approx(1.1) == GRIP_EXCESS
 
 
 def test_a_plan_of_two_stages_has_no_interior_acceleration():
     assert planned_acceleration(_plan(np.zeros((2, 2)))).size == 0
-    assert beyond_grip(_plan(np.zeros((2, 2))), ENV) is False
+    assert beyond_grip(planned_acceleration(_plan(np.zeros((2, 2)))), ENV) is False
