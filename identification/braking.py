@@ -46,25 +46,34 @@ def containment_speeds(ggv: GGVDiagram, top_speed: float) -> np.ndarray:
     return np.sort(np.concatenate([grid, 0.5 * (grid[1:] + grid[:-1])]))
 
 
-def _row_denominator(slope: float) -> np.ndarray:
-    """-c cos(theta) + |sin(theta)| along :data:`DIRECTIONS`: the rows' radius is d over it."""
-    return -slope * np.cos(DIRECTIONS) + np.abs(np.sin(DIRECTIONS))
+def _row_denominator(slope: float, directions: np.ndarray) -> np.ndarray:
+    """-c cos(theta) + |sin(theta)| along ``directions``: the rows' radius is d over it."""
+    return -slope * np.cos(directions) + np.abs(np.sin(directions))
 
 
-def largest_rhs(
-    envelope: AccelerationEnvelope, ggv: GGVDiagram, slope: float, speeds: np.ndarray
-) -> float:
-    """The largest d (m/s^2) for which the rows ``-slope u_x +- u_y <= d`` put the envelope's
-    braking half inside ``ggv`` at every speed of ``speeds`` (inf when it is inside already)."""
+def outside_points(
+    envelope: AccelerationEnvelope, ggv: GGVDiagram, speeds: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the envelope's braking half is outside ``ggv`` over ``speeds``: the directions
+    (n,) rad of those (speed, direction) points among :data:`DIRECTIONS` and the car's radius
+    (n,) m/s^2 there (it does not depend on the rows' slope, so a fit finds it once)."""
     braking = np.cos(DIRECTIONS) < 0
-    denominator = _row_denominator(slope)
-    rhs = np.inf
+    directions, car_radii = [], []
     for v in speeds:
         car = ggv.radius_along(float(v), DIRECTIONS)
         outside = braking & (envelope.radius_along(float(v), DIRECTIONS) > car)
-        if np.any(outside):
-            rhs = min(rhs, float(np.min(car[outside] * denominator[outside])))
-    return rhs
+        directions.append(DIRECTIONS[outside])
+        car_radii.append(car[outside])
+    return np.concatenate(directions), np.concatenate(car_radii)
+
+
+def largest_rhs(outside: tuple[np.ndarray, np.ndarray], slope: float) -> float:
+    """The largest d (m/s^2) for which the rows ``-slope u_x +- u_y <= d`` pass inside the car
+    at every point of ``outside`` (:func:`outside_points`; inf when there is none)."""
+    directions, car_radii = outside
+    if directions.size == 0:
+        return np.inf
+    return float(np.min(car_radii * _row_denominator(slope, directions)))
 
 
 def with_braking_rows(
@@ -98,18 +107,19 @@ def fit_braking_rows(
             f"the g-g-v diagram is at mu = {ggv.mu}, the envelope at mu = {envelope.mu_ref}"
         )
     speeds = containment_speeds(ggv, top_speed)
+    outside = outside_points(envelope, ggv, speeds)
 
     def area(slope: float) -> float:
-        rhs = largest_rhs(envelope, ggv, slope, speeds)
+        rhs = largest_rhs(outside, slope)
         return 0.0 if rhs <= 0 else _area(with_braking_rows(envelope, slope, rhs), speeds)
 
-    if largest_rhs(envelope, ggv, float(_SLOPES[0]), speeds) == np.inf:
+    if outside[0].size == 0:
         return replace(envelope, metadata={**envelope.metadata, "braking_rows": {"added": False}})
     best = int(np.argmax([area(float(c)) for c in _SLOPES]))
     low, high = _SLOPES[max(best - 1, 0)], _SLOPES[min(best + 1, len(_SLOPES) - 1)]
     refined = minimize_scalar(lambda c: -area(c), bounds=(low, high), method="bounded")
     slope = float(refined.x)
-    rhs = largest_rhs(envelope, ggv, slope, speeds)
+    rhs = largest_rhs(outside, slope)
     fitted = with_braking_rows(envelope, slope, rhs)
     record = {
         "added": True,
