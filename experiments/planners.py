@@ -13,6 +13,8 @@ from sim.vehicle import VehicleParams
 AVAILABLE = {
     "nlp": ("double-integrator", "realtime"),
     "nlp-converged": ("double-integrator", "converged"),
+    "nlp-pm": ("point-mass", "realtime"),
+    "nlp-pm-converged": ("point-mass", "converged"),
     "kinematic": ("kinematic-bicycle", "realtime"),
     "kinematic-converged": ("kinematic-bicycle", "converged"),
     "scp": ("double-integrator", "scp"),

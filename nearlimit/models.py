@@ -4,6 +4,9 @@
   with u_psi = gamma u_y substituted.
 - :func:`kinematic_bicycle`: the paper's section V baseline (from Kong et al. 2015), plus
   s_dot = v.
+- :func:`point_mass`: the double integrator written in the frame of its own velocity, so
+  that the envelope bounds the acceleration of the motion itself (docs/design.md,
+  pitfall 29), plus s_dot = v.
 
 Both return a list-free 1-d result: a numpy array for numpy input, a CasADi column for
 symbolic input (via :func:`numerics.symbolic.vertcat`); CasADi must be in its numpy mode
@@ -62,6 +65,47 @@ def double_integrator(state, control, gamma: float):
         uy,
         gamma * uy,
         np.sqrt(vx * vx + vy * vy),
+    )
+
+
+class PM(IntEnum):
+    """Point-mass state plus the path coordinate (the velocity frame: no body, no sideslip)."""
+
+    X = 0  # m
+    Y = 1  # m
+    COURSE = 2  # rad, direction of the velocity
+    V = 3  # m/s, speed
+    S = 4  # m, arc length along the reference, relative to s0
+
+
+class PMU(IntEnum):
+    """Point-mass controls: the acceleration along and across the velocity."""
+
+    TANGENTIAL = 0  # m/s^2, along the velocity (the envelope's u_x)
+    NORMAL = 1  # m/s^2, to the left of the velocity (the envelope's u_y)
+
+
+TURNING_SPEED_FLOOR = 1.0  # m/s, below about this speed a normal acceleration turns the course less
+
+
+def point_mass(state, control):
+    """The double integrator d^2(X, Y)/dt^2 = a_t t + a_n n in its velocity frame, plus s_dot.
+
+    state: (5,) [X, Y, chi, v, s] (:class:`PM`); control: (2,) [a_t, a_n] m/s^2 (:class:`PMU`).
+    X_dot = v cos chi, Y_dot = v sin chi, v_dot = a_t and chi_dot = a_n v / (v^2 + v_f^2),
+    which is a_n / v (the normal acceleration of a curve of curvature chi_dot / v) to within
+    (v_f / v)^2, v_f = :data:`TURNING_SPEED_FLOOR`, and stays finite at standstill. Unlike
+    eq. (7), whose body turns at v_psi whatever u is, the motion accelerates exactly by
+    (a_t, a_n) (to that factor, from below), so an envelope on the controls bounds the tires'
+    work. Returns d(state)/dt, (5,).
+    """
+    course, speed = state[PM.COURSE], state[PM.V]
+    return vertcat(
+        speed * np.cos(course),
+        speed * np.sin(course),
+        control[PMU.NORMAL] * speed / (speed * speed + TURNING_SPEED_FLOOR**2),
+        control[PMU.TANGENTIAL],
+        speed,
     )
 
 

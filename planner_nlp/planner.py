@@ -27,9 +27,11 @@ from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds
 from nearlimit.models import DIU, KB, KBU
-from nearlimit.planning import DI, Plan, PlanRequest
+from nearlimit.planning import Plan, PlanRequest
 from planner_nlp.compiled import compiled
 from planner_nlp.problem import (
+    ENVELOPE_MODELS,
+    MODEL_INDICES,
     RESIDUALS,
     ROAD_ROWS,
     SLACKS,
@@ -46,7 +48,14 @@ from planner_nlp.stage import StageParameters, build_stage_functions, constants
 logger = logging.getLogger(__name__)
 
 Mode = Literal["realtime", "converged"]
-REALTIME_ITERATIONS = {"double-integrator": 5, "kinematic-bicycle": 6}  # the paper's section V
+REALTIME_ITERATIONS = {"double-integrator": 5, "kinematic-bicycle": 6, "point-mass": 5}  # the
+# paper's section V; the point mass as its double integrator
+MODEL_TAGS = {"double-integrator": "di", "kinematic-bicycle": "kb", "point-mass": "pm"}
+PLANNER_NAMES = {
+    "double-integrator": "nlp",
+    "kinematic-bicycle": "kinematic",
+    "point-mass": "nlp-pm",
+}
 QP_REGULARIZATION = 1e-6  # the real-time SQP's diagonal Hessian term (planner_nlp.sqp)
 _QP_OPTIONS = {
     "qrqp": {
@@ -105,7 +114,9 @@ def _interp_rows(rows: np.ndarray, shift: float) -> np.ndarray:
 class NlpPlanner:
     """The exact nonlinear MPC (paper section IV), or its kinematic-bicycle baseline (section V).
 
-    ``model``: "double-integrator" or "kinematic-bicycle"; ``mode``: "realtime" (SQP with
+    ``model``: "double-integrator" (eq. 7), "point-mass" (the double integrator in its
+    velocity frame, :func:`nearlimit.models.point_mass`) or "kinematic-bicycle"; ``mode``:
+    "realtime" (SQP with
     qpOASES by default, capped iterations) or "converged" (IPOPT to tolerance). ``horizon`` must match the
     HorizonConfig that prepares the requests (steps, reference pieces and order).
     """
@@ -121,7 +132,7 @@ class NlpPlanner:
         name: str | None = None,
     ):
         if model not in REALTIME_ITERATIONS:
-            raise ValueError(f"unknown model {model!r}: 'double-integrator' or 'kinematic-bicycle'")
+            raise ValueError(f"unknown model {model!r}: one of {', '.join(REALTIME_ITERATIONS)}")
         if mode not in ("realtime", "converged"):
             raise ValueError(f"unknown mode {mode!r}: 'realtime' or 'converged'")
         self.model: Model = model
@@ -129,7 +140,7 @@ class NlpPlanner:
         self.horizon = horizon or HorizonConfig()
         self.settings = settings or NlpSettings()
         self.gamma = float(gamma)
-        self.name = name or f"{'nlp' if model == 'double-integrator' else 'kinematic'}-{mode}"
+        self.name = name or f"{PLANNER_NAMES[model]}-{mode}"
         steps = round(self.horizon.horizon / self.horizon.step)
         pieces, order = (
             (1, self.horizon.fit_order)
@@ -139,8 +150,7 @@ class NlpPlanner:
         settings = self.settings
         self.layout = make_layout(model, steps, pieces, order, settings.obstacle_slots)
         functions = compiled(
-            f"nlp_{'di' if model == 'double-integrator' else 'kb'}_k{steps}_o{order}"
-            f"_s{settings.obstacle_slots}",
+            f"nlp_{MODEL_TAGS[model]}_k{steps}_o{order}_s{settings.obstacle_slots}",
             build_stage_functions(model, self.layout).all(),
         )
         stage_constants = constants(
@@ -208,8 +218,8 @@ class NlpPlanner:
         u_lo = np.full((layout.steps, layout.nu), -np.inf)
         u_hi = np.full((layout.steps, layout.nu), np.inf)
         a_min, a_max = request.a_min, request.a_max
-        if self.model == "double-integrator":
-            u_lo[:, DIU.UX], u_hi[:, DIU.UX] = a_min, a_max
+        if self.model in ENVELOPE_MODELS:
+            u_lo[:, DIU.UX], u_hi[:, DIU.UX] = a_min, a_max  # the point mass's a_t: the same row
         else:
             u_lo[:, KBU.A], u_hi[:, KBU.A] = a_min, a_max
             steer = np.full(layout.steps, self.settings.car.max_steer)
@@ -340,7 +350,8 @@ class NlpPlanner:
         zero_controls = np.zeros((layout.steps, layout.nu))
         guess_w = shifted["x0"] if shifted else layout.join_w(zero_controls, 0 * zero_controls)
         guess_states = self._states(x0, guess_w)
-        s_index = DI.S if self.model == "double-integrator" else KB.S
+        index = MODEL_INDICES[self.model]
+        s_index = index.s
         road = bool(np.isfinite(request.road_half_width))
         v_max = None
         # The guess's states depend on x0 and its controls only, not on the obstacle or speed
@@ -454,9 +465,9 @@ class NlpPlanner:
         plan = Plan(
             t=request.time + request.step * np.arange(layout.steps + 1),
             xy=states[:, :2],
-            heading=states[:, DI.PSI if self.model == "double-integrator" else KB.PSI],
-            speed=states[:, DI.VX if self.model == "double-integrator" else KB.V],
-            accel=controls[:, DIU.UX if self.model == "double-integrator" else KBU.A],
+            heading=states[:, index.heading],
+            speed=states[:, index.speed],
+            accel=controls[:, index.accel],
             sigma=states[:, s_index],
             states=states,
             controls=controls,
@@ -490,7 +501,7 @@ class NlpPlanner:
         env = request.envelope
         # np.minimum / np.maximum rather than np.clip: the same values, a fraction of the
         # overhead on these 15-element arrays.
-        if self.model == "double-integrator":
+        if self.model in ENVELOPE_MODELS:
             u = controls
             u[:, DIU.UX] = np.minimum(np.maximum(u[:, DIU.UX], request.a_min), request.a_max)
             ellipse = (u[:, DIU.UX] / env.alpha) ** 2 + (u[:, DIU.UY] / env.beta) ** 2

@@ -47,16 +47,45 @@ from nearlimit.car import CarGeometry
 from nearlimit.corridor import road_corridor
 from nearlimit.cost import MpcWeights
 from nearlimit.envelope import POLYGON_ROWS, AccelerationEnvelope
-from nearlimit.models import DIU, KB, double_integrator, kinematic_bicycle
+from nearlimit.models import (
+    DIU,
+    KB,
+    KBU,
+    PM,
+    PMU,
+    double_integrator,
+    kinematic_bicycle,
+    point_mass,
+)
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from numerics.symbolic import casadi_numpy
 
-Model = Literal["double-integrator", "kinematic-bicycle"]
+Model = Literal["double-integrator", "kinematic-bicycle", "point-mass"]
+ENVELOPE_MODELS = ("double-integrator", "point-mass")  # models whose controls the envelope bounds
 SLACKS = ("O_tol", "R_tol")  # obstacle slack (eq. 14d), road-corridor slack (ours)
 ROAD_ROWS = 2  # corridor half-planes per stage (nearlimit.corridor)
 ENVELOPE_SIZE = 2 + 3 * POLYGON_ROWS  # alpha, beta, A (POLYGON_ROWS x 2), b (POLYGON_ROWS)
 RESIDUALS = ("speed", "x", "y", "obstacle", "road", "control")  # cost terms, in residual order
+
+
+@dataclass(frozen=True)
+class ModelIndices:
+    """Where a model keeps what every plan reports: state rows and the longitudinal control."""
+
+    x: int
+    y: int
+    heading: int  # the body's heading (bicycle, eq. 7) or the course (point mass)
+    speed: int  # the longitudinal (eq. 7) or the whole speed
+    s: int
+    accel: int  # control row of the longitudinal acceleration
+
+
+MODEL_INDICES: dict[str, ModelIndices] = {
+    "double-integrator": ModelIndices(DI.X, DI.Y, DI.PSI, DI.VX, DI.S, DIU.UX),
+    "kinematic-bicycle": ModelIndices(KB.X, KB.Y, KB.PSI, KB.V, KB.S, KBU.A),
+    "point-mass": ModelIndices(PM.X, PM.Y, PM.COURSE, PM.V, PM.S, PMU.TANGENTIAL),
+}
 
 
 @dataclass(frozen=True)
@@ -92,18 +121,22 @@ class Layout:
 
 def make_layout(model: Model, steps: int, pieces: int, order: int, slots: int) -> Layout:
     """The layout of ``model``'s problem: 7 states, 2 controls and 1 + POLYGON_ROWS envelope
-    rows (the ellipse, the padded polygon) per stage for the double integrator, 5, 2 and 0 for
-    the bicycle."""
-    nx, nu, n_env = (7, 2, 1 + POLYGON_ROWS) if model == "double-integrator" else (5, 2, 0)
+    rows (the ellipse, the padded polygon) per stage for the double integrator, 5, 2 and
+    1 + POLYGON_ROWS for the point mass, 5, 2 and 0 for the bicycle."""
+    nx = 7 if model == "double-integrator" else 5
+    n_env = 1 + POLYGON_ROWS if model in ENVELOPE_MODELS else 0
+    nu = 2
     return Layout(steps, nx, nu, pieces, order, slots, n_env)
 
 
 def next_state(model: Model, state, control, step, gamma, cg_to_front, cg_to_rear):
     """x_{k+1} = x_k + h f(x_k, u_k), the explicit-Euler step of eq. (11b), h = ``step`` s
     (symbols, CasADi in its numpy mode; the constants may be symbols too): the double
-    integrator with gamma (rad/m), or the bicycle with l_f, l_r (m)."""
+    integrator with gamma (rad/m), the point mass, or the bicycle with l_f, l_r (m)."""
     if model == "double-integrator":
         return state + step * double_integrator(state, control, gamma)
+    if model == "point-mass":
+        return state + step * point_mass(state, control)
     return state + step * kinematic_bicycle(state, control, cg_to_front, cg_to_rear)
 
 
@@ -158,20 +191,20 @@ def stage_terms(
     name (numbers or symbols). Returns ({name in ``RESIDUALS``: residual rows}, g_env
     (n_env,), g_obs (slots,), g_road (2,)); the cost is the sum of the squared residuals.
     """
-    if model == "double-integrator":
+    if model in ENVELOPE_MODELS:
         alpha, beta = env[0], env[1]
         rows = POLYGON_ROWS
         A = ca.reshape(env[2 : 2 + 2 * rows], rows, 2)
         b = env[2 + 2 * rows : 2 + 3 * rows]
-        ux, uy = control[DIU.UX], control[DIU.UY]
+        ux, uy = control[DIU.UX], control[DIU.UY]  # the point mass's (a_t, a_n): PMU's order
         g_env = ca.vertcat(
             (ux / alpha) ** 2 + (uy / beta) ** 2,
             *(A[k, 0] * ux + A[k, 1] * uy - b[k] for k in range(rows)),
         )
-        px, py, psig, pv = x_next[DI.X], x_next[DI.Y], x_next[DI.S], x_next[DI.VX]
     else:
         g_env = ca.SX(0, 1)
-        px, py, psig, pv = x_next[KB.X], x_next[KB.Y], x_next[KB.S], x_next[KB.V]
+    index = MODEL_INDICES[model]
+    px, py, psig, pv = x_next[index.x], x_next[index.y], x_next[index.s], x_next[index.speed]
     ref_x, ref_y = reference(psig)
     o_tol, r_tol = slacks[0], slacks[1]
     obstacle_rows = []
@@ -286,6 +319,9 @@ def initial_state(request: PlanRequest, model: Model) -> np.ndarray:
     x = request.state
     if model == "double-integrator":
         return np.concatenate([x, [0.0]])
+    if model == "point-mass":
+        course = x[DI.PSI] + np.arctan2(x[DI.VY], x[DI.VX])
+        return np.array([x[DI.X], x[DI.Y], course, np.hypot(x[DI.VX], x[DI.VY]), 0.0])
     return np.array([x[DI.X], x[DI.Y], x[DI.PSI], np.hypot(x[DI.VX], x[DI.VY]), 0.0])
 
 
