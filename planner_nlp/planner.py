@@ -202,7 +202,8 @@ class NlpPlanner:
         for name, rows in layout.g_blocks:
             if name == "envelope":
                 lower.append(np.full(rows * layout.steps, -np.inf))
-                # the ellipse's row (<= 1), then the polygon's (<= 0); none for the bicycle
+                # the ellipse's row (<= 1), then the polygon's and the point mass's standstill
+                # row (<= 0); none for the bicycle
                 upper.append(np.tile(np.where(np.arange(rows) == 0, 1.0, 0.0), layout.steps))
             else:
                 lower.append(np.zeros(rows * layout.steps))

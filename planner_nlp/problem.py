@@ -63,6 +63,8 @@ from numerics.symbolic import casadi_numpy
 
 Model = Literal["double-integrator", "kinematic-bicycle", "point-mass"]
 ENVELOPE_MODELS = ("double-integrator", "point-mass")  # models whose controls the envelope bounds
+STANDSTILL_ROWS = {"point-mass": 1}  # -v_{k+1} <= 0 after the envelope's rows: the point mass's
+# speed is signed (s_dot = v), and braking past a stop would plan it backwards
 SLACKS = ("O_tol", "R_tol")  # obstacle slack (eq. 14d), road-corridor slack (ours)
 ROAD_ROWS = 2  # corridor half-planes per stage (nearlimit.corridor)
 ENVELOPE_SIZE = 2 + 3 * POLYGON_ROWS  # alpha, beta, A (POLYGON_ROWS x 2), b (POLYGON_ROWS)
@@ -122,9 +124,10 @@ class Layout:
 def make_layout(model: Model, steps: int, pieces: int, order: int, slots: int) -> Layout:
     """The layout of ``model``'s problem: 7 states, 2 controls and 1 + POLYGON_ROWS envelope
     rows (the ellipse, the padded polygon) per stage for the double integrator, 5, 2 and
-    1 + POLYGON_ROWS for the point mass, 5, 2 and 0 for the bicycle."""
+    2 + POLYGON_ROWS for the point mass (and its standstill row), 5, 2 and 0 for the bicycle."""
     nx = 7 if model == "double-integrator" else 5
     n_env = 1 + POLYGON_ROWS if model in ENVELOPE_MODELS else 0
+    n_env += STANDSTILL_ROWS.get(model, 0)
     nu = 2
     return Layout(steps, nx, nu, pieces, order, slots, n_env)
 
@@ -189,7 +192,8 @@ def stage_terms(
     mask: (slots,), 1 where the stage sees the slot's obstacle; road: (4,) [normal (2),
     lower, upper] of the corridor (m); root_weights: the square roots of the weights by residual
     name (numbers or symbols). Returns ({name in ``RESIDUALS``: residual rows}, g_env
-    (n_env,), g_obs (slots,), g_road (2,)); the cost is the sum of the squared residuals.
+    (n_env,): the ellipse (<= 1), the polygon (<= 0) and for the point mass -v_{k+1} (<= 0),
+    g_obs (slots,), g_road (2,)); the cost is the sum of the squared residuals.
     """
     if model in ENVELOPE_MODELS:
         alpha, beta = env[0], env[1]
@@ -205,6 +209,8 @@ def stage_terms(
         g_env = ca.SX(0, 1)
     index = MODEL_INDICES[model]
     px, py, psig, pv = x_next[index.x], x_next[index.y], x_next[index.s], x_next[index.speed]
+    if STANDSTILL_ROWS.get(model):
+        g_env = ca.vertcat(g_env, -pv)
     ref_x, ref_y = reference(psig)
     o_tol, r_tol = slacks[0], slacks[1]
     obstacle_rows = []

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from nearlimit.envelope import POLYGON_ROWS
 from planner_nlp.problem import ROAD_ROWS, SLACKS, Layout
 from planner_nlp.stage import StageParameters
 
@@ -118,8 +119,10 @@ class QpPattern:
             variables.append(slack + 1)
         env_rows = steps * layout.n_env
         obstacle_rows = env_rows + layout.slots * np.arange(steps)
-        own_rows = min(1 + self.polygon_rows, layout.n_env)  # the ellipse and the polygon's own
-        rows = [(layout.n_env * np.arange(steps)[:, None] + np.arange(own_rows)).ravel()]
+        # the ellipse and the polygon's own rows, then the rows after the padded polygon
+        own_rows = np.arange(min(1 + self.polygon_rows, layout.n_env))
+        own_rows = np.concatenate([own_rows, np.arange(1 + POLYGON_ROWS, layout.n_env)])
+        rows = [(layout.n_env * np.arange(steps)[:, None] + own_rows).ravel()]
         rows += [obstacle_rows + j for j, seen in enumerate(self.seen_slots) if seen]
         if road:
             start = env_rows + steps * layout.slots

@@ -6,7 +6,15 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nearlimit.models import KB, bicycle_slip, double_integrator, kinematic_bicycle
+from nearlimit.models import (
+    KB,
+    PM,
+    TURNING_SPEED_FLOOR,
+    bicycle_slip,
+    double_integrator,
+    kinematic_bicycle,
+    point_mass,
+)
 from nearlimit.planning import DI
 from numerics.integrate import euler_step, rk4_step
 from numerics.symbolic import casadi_numpy
@@ -73,6 +81,45 @@ def test_bicycle_accelerates_along_its_heading():
     assert x[KB.S] == pytest.approx(x[KB.X])
 
 
+@pytest.mark.parametrize(("speed", "normal"), [(10.0, 5.0), (25.0, 8.0), (2.0, -3.0)])
+def test_point_mass_circles_at_the_radius_its_normal_acceleration_gives(speed, normal):
+    """Constant a_n at constant speed: a circle of radius (v^2 + v_f^2) / a_n, which is
+    v^2 / a_n to within (v_f / v)^2 (module docstring), run half round."""
+    radius = (speed**2 + TURNING_SPEED_FLOOR**2) / abs(normal)
+    duration = np.pi * radius / speed
+    x = _integrate(point_mass, [0, 0, 0, speed, 0], [0.0, normal], duration, 0.001)
+    assert x[PM.X] == pytest.approx(0.0, abs=1e-6 * radius)
+    assert x[PM.Y] == pytest.approx(np.sign(normal) * 2 * radius, rel=1e-6)
+    assert x[PM.COURSE] == pytest.approx(np.sign(normal) * np.pi, rel=1e-6)
+    assert x[PM.S] == pytest.approx(np.pi * radius, rel=1e-9)
+
+
+def test_point_mass_accelerates_along_its_course():
+    x = _integrate(point_mass, [1.0, 2.0, 0.5, 5.0, 0], [2.0, 0.0], 2.0, 0.01)
+    assert x[PM.V] == pytest.approx(9.0)
+    assert x[PM.X] == pytest.approx(1 + 14 * np.cos(0.5))
+    assert x[PM.Y] == pytest.approx(2 + 14 * np.sin(0.5))
+    assert x[PM.S] == pytest.approx(14.0)
+
+
+@given(
+    speed=st.floats(3.0, 45.0),
+    course=st.floats(-3.0, 3.0),
+    control=st.tuples(st.floats(-10, 10), st.floats(-10, 10)),
+)
+def test_point_mass_world_acceleration_is_its_control(speed, course, control):
+    """d/dt of the world velocity (v cos chi, v sin chi) is a_t t + a_n n scaled across by
+    v^2 / (v^2 + v_f^2): the controls are the motion's own acceleration, which eq. (7)'s are
+    not (its body turns at v_psi whatever u is)."""
+    dx = point_mass(np.array([0.0, 0.0, course, speed, 0.0]), np.array(control))
+    tangent = np.array([np.cos(course), np.sin(course)])
+    normal = np.array([-np.sin(course), np.cos(course)])
+    acceleration = dx[PM.V] * tangent + speed * dx[PM.COURSE] * normal
+    shrink = speed**2 / (speed**2 + TURNING_SPEED_FLOOR**2)
+    expected = control[0] * tangent + shrink * control[1] * normal
+    assert acceleration == pytest.approx(expected, abs=1e-12)
+
+
 def test_euler_step_is_explicit_euler():
     state = np.array([0, 0, 0, 10.0, 0, 0, 0])
     nxt = euler_step(double_integrator, state, np.array([1.0, 0.0]), 0.2, 0.56)
@@ -99,6 +146,11 @@ def test_numpy_and_casadi_evaluations_agree(state, control):
     assert np.allclose(
         np.asarray(kb(bicycle_state, bicycle_control)).ravel(),
         kinematic_bicycle(bicycle_state, bicycle_control, LF, LR),
+    )
+    with casadi_numpy():
+        pm = ca.Function("pm", [xb, ub], [point_mass(xb, ub)])
+    assert np.allclose(
+        np.asarray(pm(bicycle_state, control)).ravel(), point_mass(bicycle_state, np.array(control))
     )
 
 

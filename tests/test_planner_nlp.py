@@ -13,13 +13,21 @@ from nearlimit.cost import MpcWeights
 from nearlimit.data_files import CACHE_ENV
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
-from nearlimit.models import double_integrator, kinematic_bicycle
+from nearlimit.models import double_integrator, kinematic_bicycle, point_mass
+from nearlimit.plan_acceleration import planned_acceleration
 from nearlimit.obstacles import CircleObstacle, footprint_clearance, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from nearlimit.planning import DI
 from planner_nlp import NlpPlanner, NlpSettings
 from planner_nlp.compiled import compiled
-from planner_nlp.problem import build_problem, make_layout, pack_parameters, stage_data
+from planner_nlp.planner import MODEL_TAGS
+from planner_nlp.problem import (
+    MODEL_INDICES,
+    build_problem,
+    make_layout,
+    pack_parameters,
+    stage_data,
+)
 from planner_nlp.sqp import GaussNewtonSqp
 from planner_nlp.stage import StageParameters, build_stage_functions, constants
 
@@ -35,6 +43,7 @@ def planners():
         "realtime": NlpPlanner(mode="realtime", gamma=ENV.gamma),
         "bicycle": NlpPlanner(model="kinematic-bicycle", mode="converged", gamma=ENV.gamma),
         "bicycle-realtime": NlpPlanner(model="kinematic-bicycle", mode="realtime", gamma=ENV.gamma),
+        "point-mass": NlpPlanner(model="point-mass", mode="realtime", gamma=ENV.gamma),
     }
 
 
@@ -63,18 +72,20 @@ def _check_plan(plan, request, model, tol):
     for k in range(request.steps):
         if model == "double-integrator":
             f = double_integrator(states[k], controls[k], ENV.gamma)
+        elif model == "point-mass":
+            f = point_mass(states[k], controls[k])
         else:
             f = kinematic_bicycle(states[k], controls[k], 1.156, 1.423)
         assert np.max(np.abs(states[k + 1] - states[k] - request.step * f)) <= 1e-6
     assert np.all(np.diff(plan.sigma) >= -1e-9)
+    if model in ("double-integrator", "point-mass"):
+        assert env.margins(controls, request.v0).min() >= -tol
     if model == "double-integrator":
-        margins = env.margins(controls, request.v0)
-        assert margins.min() >= -tol
         # u_psi = gamma u_y: the yaw-rate increments follow the lateral accelerations.
         assert np.allclose(
             np.diff(states[:, DI.VPSI]), request.step * ENV.gamma * controls[:, 1], atol=1e-9
         )
-    else:
+    elif model == "kinematic-bicycle":
         assert np.all(controls[:, 0] >= request.a_min - tol) and np.all(
             controls[:, 0] <= request.a_max + tol
         )
@@ -93,13 +104,59 @@ def test_every_plan_satisfies_dynamics_and_envelope(
     planners, path, share, speed, offset, heading_error
 ):
     request = _request(path, share * path.length, speed, offset, heading_error)
-    for name, tol in (("converged", 1e-6), ("realtime", 1e-9), ("bicycle", 1e-6)):
+    for name, tol in (
+        ("converged", 1e-6),
+        ("realtime", 1e-9),
+        ("bicycle", 1e-6),
+        ("point-mass", 1e-9),
+    ):
         planner = planners[name]
         planner.reset()
         plan = planner.plan(request)
         assert plan.success, plan.message
         assert plan.max_violation <= 1e-5
         _check_plan(plan, request, planner.model, tol)
+
+
+@settings(max_examples=12)
+@given(
+    radius=st.floats(20.0, 150.0),
+    left=st.booleans(),
+    share=st.floats(0.3, 1.0),
+    speed_share=st.floats(0.6, 1.1),
+)
+def test_point_mass_plans_move_within_the_envelope_where_eq7_does_not(
+    planners, radius, left, share, speed_share
+):
+    """Entering and driving a curve with the car's own yaw rate v / R: the point mass's
+    positions accelerate (second differences over the steps, as the plant meets them) by no
+    more than the envelope's reach, 1 % for the Euler steps' chords; eq. (7)'s body turns at
+    its v_psi on top of u and asks for more (docs/design.md, pitfall 29), here at least
+    once in the examples."""
+    path = ReferencePath.from_segments([Straight(60.0), Arc(radius, 2.5 if left else -2.5)])
+    s = 60.0 + share * 40.0
+    speed = speed_share * np.sqrt(ENV.beta * radius)
+    yaw_rate = (1 if left else -1) * speed / radius
+    xy = path.position(s)
+    state = [xy[0], xy[1], float(path.heading_at(s)), speed, 0.0, yaw_rate]
+    request = prepare_request(state, path, ENV, 1.0, s_hint=s)
+    reach = max(ENV.alpha, ENV.beta)
+    planner = planners["point-mass"]
+    planner.reset()
+    plan = planner.plan(request)
+    assert plan.success, plan.message
+    assert planned_acceleration(plan).max() <= 1.01 * reach
+    paper = planners["realtime"]
+    paper.reset()
+    _EQ7_EXCESS.append(planned_acceleration(paper.plan(request)).max() / reach)
+
+
+_EQ7_EXCESS: list[float] = []
+
+
+def test_eq7_plans_ask_for_more_than_the_envelope_in_those_curves():
+    """The power of the test above: eq. (7) exceeds the reach there by more than 10 %."""
+    assert _EQ7_EXCESS and max(_EQ7_EXCESS) > 1.1
 
 
 def test_obstacle_slack_is_zero_when_the_obstacle_is_well_aside(planners):
@@ -254,14 +311,14 @@ def _whole_and_stage(model, request, sigma):
         [residual, ca.jacobian(residual, nlp["x"]), nlp["g"], ca.jacobian(nlp["g"], nlp["x"])],
     )
     functions = compiled(
-        f"nlp_{'di' if model == 'double-integrator' else 'kb'}_k15_o3_s4",
+        f"nlp_{MODEL_TAGS[model]}_k15_o3_s4",
         build_stage_functions(model, layout).all(),
     )
     data = stage_data(request, layout, model, sigma, 15.0, None, 1.105, None)
     return layout, whole, functions, data
 
 
-@pytest.mark.parametrize("model", ["double-integrator", "kinematic-bicycle"])
+@pytest.mark.parametrize("model", ["double-integrator", "kinematic-bicycle", "point-mass"])
 def test_per_stage_functions_equal_the_whole_reference_nlp(model):
     """At any iterate, each stage on its own reference piece gives the whole NLP's residuals,
     constraints, Jacobians, Gauss-Newton Hessian and gradient: at 30 m/s the horizon's states
@@ -282,7 +339,7 @@ def test_per_stage_functions_equal_the_whole_reference_nlp(model):
     layout, whole, functions, data = _whole_and_stage(model, request, np.linspace(0, 90, 16))
     x0 = data.x0
     c = constants(request.step, ENV.gamma, CarGeometry(), MpcWeights(), 1e-6)
-    s_index = DI.S if model == "double-integrator" else 4
+    s_index = MODEL_INDICES[model].s
     for _ in range(4):
         w = rng.normal(0.0, 1.0, layout.n_w) * np.tile([2.0, 0.05], layout.n_w // 2)
         r0, jr0, g0, jg0 = (np.asarray(v) for v in whole(w, pack_parameters(request, data)))
