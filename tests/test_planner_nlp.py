@@ -14,9 +14,9 @@ from nearlimit.data_files import CACHE_ENV
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
 from nearlimit.models import double_integrator, kinematic_bicycle, point_mass
-from nearlimit.plan_acceleration import planned_acceleration
 from nearlimit.obstacles import CircleObstacle, footprint_clearance, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
+from nearlimit.plan_acceleration import planned_acceleration
 from nearlimit.planning import DI
 from planner_nlp import NlpPlanner, NlpSettings
 from planner_nlp.compiled import compiled
