@@ -18,6 +18,7 @@ AVAILABLE = {
     "kinematic": ("kinematic-bicycle", "realtime"),
     "kinematic-converged": ("kinematic-bicycle", "converged"),
     "scp": ("double-integrator", "scp"),
+    "scp-pm": ("point-mass", "scp"),
     "qss-tracker": ("path", "qss"),
     "reactive": ("frenet", "commonroad"),  # needs the [commonroad] extra (planner_reactive)
 }
@@ -119,14 +120,16 @@ def make_bare_planner(
         raise UnknownPlannerError(
             f"planner {name!r} is built from the scenario (make_planner): it has no bare MPC"
         )
-    if name == "scp":
+    model, mode = AVAILABLE[name]
+    if mode == "scp":
         from planner_convex import ScpPlanner, ScpSettings
 
         settings = ScpSettings(stage_speed_bounds=stage_speed_bounds, car=car)
-        return ScpPlanner(gamma=envelope.gamma, horizon=horizon, settings=settings, name=name)
+        return ScpPlanner(
+            gamma=envelope.gamma, horizon=horizon, settings=settings, name=name, model=model
+        )
     from planner_nlp import NlpPlanner, NlpSettings
 
-    model, mode = AVAILABLE[name]
     settings = NlpSettings(stage_speed_bounds=stage_speed_bounds, car=car)
     return NlpPlanner(
         model=model,

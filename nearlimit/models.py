@@ -109,6 +109,14 @@ def point_mass(state, control):
     )
 
 
+def point_mass_state(state: np.ndarray) -> np.ndarray:
+    """The point mass's state (5,) [X, Y, chi, v, s = 0] of a double-integrator state (6,)
+    [X, Y, psi, v_x, v_y, v_psi] (:class:`~nearlimit.planning.DI`): the course is the heading
+    plus the sideslip, the speed the whole speed."""
+    course = state[DI.PSI] + np.arctan2(state[DI.VY], state[DI.VX])
+    return np.array([state[DI.X], state[DI.Y], course, np.hypot(state[DI.VX], state[DI.VY]), 0.0])
+
+
 def bicycle_slip(delta, cg_to_front: float, cg_to_rear: float):
     """beta = l_r / (l_f + l_r) tan(delta), the paper's side-slip term (section V)."""
     return cg_to_rear / (cg_to_front + cg_to_rear) * np.tan(delta)

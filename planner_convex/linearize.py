@@ -1,7 +1,10 @@
-"""Linearizations the SCP needs, as plain numpy (the model itself is nearlimit.models).
+"""Linearizations the SCP needs, as plain numpy (the models themselves are nearlimit.models).
 
-- :func:`euler_jacobians`: the explicit-Euler step of the double integrator, eq. (11b),
-  x+ = x + h f_2di(x, u), as x+ ~ A x + B u + c around (x_bar, u_bar).
+- :class:`ConvexModel`: what the subproblem needs to know of a planning model, for the
+  double integrator of eq. (7) (:data:`DOUBLE_INTEGRATOR`) and the point mass in its velocity
+  frame (:data:`POINT_MASS`, :func:`nearlimit.models.point_mass`).
+- :func:`euler_jacobians`: the explicit-Euler step of the model, eq. (11b),
+  x+ = x + h f(x, u), as x+ ~ A x + B u + c around (x_bar, u_bar).
 - :func:`reference_lines`: p(s) ~ a + b s around s_bar, for p_X and p_Y.
 - :func:`parabola_planes`: p_o(X, Y) ~ g0 + gx X + gy Y around (X_bar, Y_bar). The parabola is
   a concave function of position (p_o = eta_v - side eta - a xi^2 with a > 0), so its tangent
@@ -11,9 +14,20 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from enum import IntEnum
+
 import numpy as np
 
-from nearlimit.models import DIU, double_integrator
+from nearlimit.models import (
+    DIU,
+    PM,
+    PMU,
+    TURNING_SPEED_FLOOR,
+    double_integrator,
+    point_mass,
+    point_mass_state,
+)
 from nearlimit.planning import DI, PlanRequest
 
 # Where the Euler step's Jacobians can be nonzero: A = I + h df/dx has these off-identity
@@ -25,15 +39,83 @@ STATE_JACOBIAN_ENTRIES = (
     (DI.S, DI.VX), (DI.S, DI.VY),
 )  # fmt: skip
 CONTROL_JACOBIAN_ENTRIES = ((DI.VX, DIU.UX), (DI.VY, DIU.UY), (DI.VPSI, DIU.UY))
+POINT_MASS_STATE_ENTRIES = (
+    (PM.X, PM.COURSE), (PM.X, PM.V),
+    (PM.Y, PM.COURSE), (PM.Y, PM.V),
+    (PM.COURSE, PM.V),
+    (PM.S, PM.V),
+)  # fmt: skip
+POINT_MASS_CONTROL_ENTRIES = ((PM.V, PMU.TANGENTIAL), (PM.COURSE, PMU.NORMAL))
 
 
-def euler_jacobians(states: np.ndarray, controls: np.ndarray, step: float, gamma: float):
-    """(A (K, 7, 7), B (K, 7, 2), c (K, 7)) of the Euler step around states (K+1, 7) (the
+@dataclass(frozen=True)
+class ConvexModel:
+    """A planning model as the SCP's subproblem sees it: its state rows, where its Euler
+    step's Jacobians can be nonzero, and which rows hold the position, the arc length, the
+    speed and the heading. ``standstill``: the speed is signed (s_dot = v), so the
+    subproblem keeps v >= 0 (braking past a stop would plan backwards)."""
+
+    name: str  # the Plan's model
+    states: type[IntEnum]
+    state_entries: tuple[tuple[int, int], ...]
+    control_entries: tuple[tuple[int, int], ...]
+    x: int
+    y: int
+    s: int
+    speed: int
+    heading: int
+    standstill: bool
+
+    @property
+    def nx(self) -> int:
+        return len(self.states)
+
+    def initial_state(self, state: np.ndarray) -> np.ndarray:
+        """x(t0) in this model's layout (s = 0) from a request's state (6,) (:class:`DI`)."""
+        if self.name == "point-mass":
+            return point_mass_state(state)
+        return np.concatenate([state, [0.0]])
+
+
+DOUBLE_INTEGRATOR = ConvexModel(
+    "double-integrator", DI, STATE_JACOBIAN_ENTRIES, CONTROL_JACOBIAN_ENTRIES,
+    DI.X, DI.Y, DI.S, DI.VX, DI.PSI, standstill=False,
+)  # fmt: skip
+POINT_MASS = ConvexModel(
+    "point-mass", PM, POINT_MASS_STATE_ENTRIES, POINT_MASS_CONTROL_ENTRIES,
+    PM.X, PM.Y, PM.S, PM.V, PM.COURSE, standstill=True,
+)  # fmt: skip
+CONVEX_MODELS = {model.name: model for model in (DOUBLE_INTEGRATOR, POINT_MASS)}
+
+
+def euler_jacobians(
+    states: np.ndarray,
+    controls: np.ndarray,
+    step: float,
+    gamma: float,
+    model: ConvexModel = DOUBLE_INTEGRATOR,
+):
+    """(A (K, n, n), B (K, n, 2), c (K, n)) of the Euler step around states (K+1, n) (the
     last one unused), controls (K, 2): x+ ~ A_k x + B_k u + c_k, exact at (x_k, u_k).
-    Nonzero only at the identity, :data:`STATE_JACOBIAN_ENTRIES` and
-    :data:`CONTROL_JACOBIAN_ENTRIES`."""
+    Nonzero only at the identity and the model's ``state_entries`` and ``control_entries``."""
     steps = controls.shape[0]
     x = states[:steps]
+    if model.name == "point-mass":
+        A, B = _point_mass_jacobians(x, controls, step)
+    else:
+        A, B = _double_integrator_jacobians(x, step, gamma)
+    c = (
+        x
+        + step * stage_derivatives(x, controls, gamma, model)
+        - np.einsum("kij,kj->ki", A, x)
+        - np.einsum("kij,kj->ki", B, controls)
+    )
+    return A, B, c
+
+
+def _double_integrator_jacobians(x: np.ndarray, step: float, gamma: float):
+    """(A, B) of eq. (7)'s Euler step at states x (K, 7)."""
+    steps = len(x)
     psi, vx, vy = x[:, DI.PSI], x[:, DI.VX], x[:, DI.VY]
     cs, sn = np.cos(psi), np.sin(psi)
     speed = np.maximum(np.hypot(vx, vy), 1e-6)
@@ -51,23 +133,54 @@ def euler_jacobians(states: np.ndarray, controls: np.ndarray, step: float, gamma
     B[:, DI.VX, DIU.UX] = step
     B[:, DI.VY, DIU.UY] = step
     B[:, DI.VPSI, DIU.UY] = step * gamma
-    c = (
-        x
-        + step * stage_derivatives(x, controls, gamma)
-        - np.einsum("kij,kj->ki", A, x)
-        - np.einsum("kij,kj->ki", B, controls)
+    return A, B
+
+
+def _point_mass_jacobians(x: np.ndarray, controls: np.ndarray, step: float):
+    """(A, B) of the point mass's Euler step at states x (K, 5) under controls (K, 2)."""
+    steps = len(x)
+    course, speed = x[:, PM.COURSE], x[:, PM.V]
+    cs, sn = np.cos(course), np.sin(course)
+    floor = TURNING_SPEED_FLOOR**2
+    denominator = speed * speed + floor
+    A = np.tile(np.eye(5), (steps, 1, 1))
+    A[:, PM.X, PM.COURSE] = -step * speed * sn
+    A[:, PM.X, PM.V] = step * cs
+    A[:, PM.Y, PM.COURSE] = step * speed * cs
+    A[:, PM.Y, PM.V] = step * sn
+    A[:, PM.COURSE, PM.V] = (
+        step * controls[:, PMU.NORMAL] * (floor - speed * speed) / denominator**2
     )
-    return A, B, c
+    A[:, PM.S, PM.V] = step
+    B = np.zeros((steps, 5, 2))
+    B[:, PM.V, PMU.TANGENTIAL] = step
+    B[:, PM.COURSE, PMU.NORMAL] = step * speed / denominator
+    return A, B
 
 
-def stage_derivatives(states: np.ndarray, controls: np.ndarray, gamma: float) -> np.ndarray:
-    """(K, 7): f_2di at each of states (K, 7) under controls (K, 2), in one call of the model
+def stage_derivatives(
+    states: np.ndarray,
+    controls: np.ndarray,
+    gamma: float,
+    model: ConvexModel = DOUBLE_INTEGRATOR,
+) -> np.ndarray:
+    """(K, n): f at each of states (K, n) under controls (K, 2), in one call of the model
     (each row of ``states.T`` holds one state across the stages)."""
-    return np.reshape(double_integrator(states.T, controls.T, gamma), (7, len(states))).T
+    if model.name == "point-mass":
+        derivatives = point_mass(states.T, controls.T)
+    else:
+        derivatives = double_integrator(states.T, controls.T, gamma)
+    return np.reshape(derivatives, (model.nx, len(states))).T
 
 
-def rollout(x0: np.ndarray, controls: np.ndarray, step: float, gamma: float) -> np.ndarray:
-    """States (K+1, 7) of the nonlinear Euler steps x_{k+1} = x_k + h f(x_k, u_k) from x0
+def rollout(
+    x0: np.ndarray,
+    controls: np.ndarray,
+    step: float,
+    gamma: float,
+    model: ConvexModel = DOUBLE_INTEGRATOR,
+) -> np.ndarray:
+    """States (K+1, n) of the nonlinear Euler steps x_{k+1} = x_k + h f(x_k, u_k) from x0
     under controls (K, 2).
 
     A fixed-point pass over the whole trajectory at a time: the states become x0 followed by
@@ -76,12 +189,13 @@ def rollout(x0: np.ndarray, controls: np.ndarray, step: float, gamma: float) -> 
     the fixed point is that recursion's result exactly; pass p makes the first p steps exact
     (at most K + 1 passes). f_2di reads psi, v_x, v_y and v_psi only, which the controls
     reach within two integrations, so the double integrator's rollout takes four passes
-    (about a third of the time of 15 single steps)."""
+    (about a third of the time of 15 single steps); the point mass's f reads chi and v, as
+    few."""
     steps = controls.shape[0]
     states = np.tile(np.asarray(x0, dtype=float), (steps + 1, 1))
     terms = states.copy()  # x0, then the steps h f(x_k, u_k)
     for _ in range(steps + 1):
-        terms[1:] = step * stage_derivatives(states[:-1], controls, gamma)
+        terms[1:] = step * stage_derivatives(states[:-1], controls, gamma, model)
         new = np.cumsum(terms, axis=0)
         if np.array_equal(new, states):
             break

@@ -1,5 +1,9 @@
 """``ScpPlanner``: the paper's MPC (double integrator) by sequential convex programming.
 
+The planning model is eq. (7) or the point mass in its velocity frame
+(:func:`nearlimit.models.point_mass`, whose envelope bounds the motion's own acceleration;
+:class:`planner_convex.linearize.ConvexModel`).
+
 Each iteration linearizes around the current trajectory (the previous plan's controls
 shifted, or coasting at the first call), which is always a rollout of the nonlinear Euler
 dynamics from x(t0), so every linearization point is dynamically feasible: the heading terms
@@ -31,11 +35,10 @@ from nearlimit.corridor import ROAD_MARGIN, corridor_inset, road_corridor
 from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds, stage_speed_profile
-from nearlimit.planning import DI, Plan, PlanRequest
+from nearlimit.planning import Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from planner_convex.linearize import (
-    CONTROL_JACOBIAN_ENTRIES,
-    STATE_JACOBIAN_ENTRIES,
+    CONVEX_MODELS,
     euler_jacobians,
     parabola_planes,
     reference_lines,
@@ -70,9 +73,8 @@ class ScpSettings:
 
 
 class ScpPlanner:
-    """Sequential convex programming planner (module docstring)."""
-
-    model = "double-integrator"
+    """Sequential convex programming planner (module docstring); ``model``:
+    "double-integrator" (eq. 7) or "point-mass"."""
 
     def __init__(
         self,
@@ -80,7 +82,12 @@ class ScpPlanner:
         horizon: HorizonConfig | None = None,
         settings: ScpSettings | None = None,
         name: str = "scp",
+        model: str = "double-integrator",
     ):
+        if model not in CONVEX_MODELS:
+            raise ValueError(f"unknown model {model!r}: one of {', '.join(CONVEX_MODELS)}")
+        self.model = model
+        self._model = CONVEX_MODELS[model]
         self.gamma = float(gamma)
         self.horizon = horizon or HorizonConfig()
         self.settings = settings or ScpSettings()
@@ -92,6 +99,7 @@ class ScpPlanner:
             self.settings.trust_weight,
             self.settings.obstacle_slots,
             self.settings.solver,
+            self._model,
         )
         self._previous: Plan | None = None
 
@@ -130,15 +138,16 @@ class ScpPlanner:
 
     def _linearization(self, request, states, controls, coefficients, mask) -> dict:
         """The subproblem's parameters that depend on the linearization point (states
-        (K+1, 7), controls (K, 2), the stages' parabolas ``coefficients`` / ``mask``)."""
-        A, B, c = euler_jacobians(states, controls, request.step, self.gamma)
-        ax, bx, ay, by = reference_lines(request, states[1:, DI.S])
-        g0, gx, gy = parabola_planes(coefficients, mask, states[1:, DI.X], states[1:, DI.Y])
+        (K+1, n), controls (K, 2), the stages' parabolas ``coefficients`` / ``mask``)."""
+        model = self._model
+        A, B, c = euler_jacobians(states, controls, request.step, self.gamma, model)
+        ax, bx, ay, by = reference_lines(request, states[1:, model.s])
+        g0, gx, gy = parabola_planes(coefficients, mask, states[1:, model.x], states[1:, model.y])
         normals, lower, upper = road_corridor(
-            request, states[1:, DI.S], self.road_inset, states[1:, [DI.X, DI.Y]]
+            request, states[1:, model.s], self.road_inset, states[1:, [model.x, model.y]]
         )
-        rows, cols = np.array(STATE_JACOBIAN_ENTRIES).T
-        control_rows, control_cols = np.array(CONTROL_JACOBIAN_ENTRIES).T
+        rows, cols = np.array(model.state_entries).T
+        control_rows, control_cols = np.array(model.control_entries).T
         return {
             "first": A[0] @ states[0] + c[0],
             "jacobian": A[1:, rows, cols],
@@ -159,10 +168,12 @@ class ScpPlanner:
     def road_slack(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
         """(K,) m: how far each stage's centre of gravity is beyond the corridor, linearized
         at the stage's own closest reference point (exact to first order)."""
+        model = self._model
+        position = states[1:, [model.x, model.y]]
         normals, lower, upper = road_corridor(
-            request, states[1:, DI.S], self.road_inset, states[1:, [DI.X, DI.Y]]
+            request, states[1:, model.s], self.road_inset, position
         )
-        across = np.sum(normals * states[1:, [DI.X, DI.Y]], axis=1)
+        across = np.sum(normals * position, axis=1)
         return np.maximum(np.maximum(across - upper, lower - across), 0.0)
 
     def speed_targets(
@@ -173,7 +184,7 @@ class ScpPlanner:
         request's :func:`nearlimit.horizon.stage_speed_profile`, computed once per plan."""
         if not self.settings.stage_speed_bounds:
             return stage_speed_bounds(request, None)
-        return stage_speed_bounds(request, states[:, DI.S], profile=profile)
+        return stage_speed_bounds(request, states[:, self._model.s], profile=profile)
 
     def nonlinear_cost(
         self, request: PlanRequest, states, controls, coefficients, mask, speed_target
@@ -182,16 +193,16 @@ class ScpPlanner:
         ``speed_target`` (K,) m/s is v_max per stage."""
         w = self.settings.weights
         w_v, w_x, w_y, w_o, w_u = w.speed, w.x, w.y, w.obstacle, w.control
-        nxt = states[1:]
-        px, py = request.reference(nxt[:, DI.S])
+        nxt, model = states[1:], self._model
+        px, py = request.reference(nxt[:, model.s])
         c0, c1, c2, c3, c4, c5 = np.moveaxis(coefficients, -1, 0)
-        X, Y = nxt[:, DI.X][:, None], nxt[:, DI.Y][:, None]
+        X, Y = nxt[:, model.x][:, None], nxt[:, model.y][:, None]
         values = mask * (c0 + c1 * X + c2 * Y + c3 * X * X + c4 * X * Y + c5 * Y * Y)
         slack = np.maximum(np.max(values, axis=1, initial=0.0), 0.0)
         return {
-            "speed": float(w_v * np.sum((speed_target - nxt[:, DI.VX]) ** 2)),
-            "x": float(w_x * np.sum((nxt[:, DI.X] - px) ** 2)),
-            "y": float(w_y * np.sum((nxt[:, DI.Y] - py) ** 2)),
+            "speed": float(w_v * np.sum((speed_target - nxt[:, model.speed]) ** 2)),
+            "x": float(w_x * np.sum((nxt[:, model.x] - px) ** 2)),
+            "y": float(w_y * np.sum((nxt[:, model.y] - py) ** 2)),
             "obstacle": float(w_o * np.sum(slack**2)),
             "road": float(w.road * np.sum(self.road_slack(request, states) ** 2)),
             "control": float(w_u * np.sum(controls**2)),
@@ -206,8 +217,8 @@ class ScpPlanner:
             )
         if not np.all(np.isfinite(request.state)):
             return self._fail(request, "invalid request", "state is not finite", start)
-        env = request.envelope
-        x0 = np.concatenate([request.state, [0.0]])
+        env, model = request.envelope, self._model
+        x0 = model.initial_state(request.state)
         polygon_matrix, polygon_rhs = env.padded_polygon()
         fixed = {
             "inv_axes": np.tile([1.0 / env.alpha, 1.0 / env.beta], (self.steps, 1)),
@@ -219,7 +230,7 @@ class ScpPlanner:
         controls = np.clip(
             self._initial_controls(request), [request.a_min, -np.inf], [request.a_max, np.inf]
         )
-        states = rollout(x0, controls, request.step, self.gamma)
+        states = rollout(x0, controls, request.step, self.gamma, model)
         profile = (
             stage_speed_profile(request, speed_factor=self.settings.stage_speed_factor)
             if self.settings.stage_speed_bounds
@@ -229,7 +240,7 @@ class ScpPlanner:
         for iterations in range(1, self.settings.max_iterations + 1):  # noqa: B007 - reported
             coefficients, mask = stage_parabolas(
                 request,
-                states[:, DI.S],
+                states[:, model.s],
                 self.settings.obstacle_slots,
                 self.settings.obstacle_window,
             )
@@ -243,7 +254,7 @@ class ScpPlanner:
             change = float(np.max(np.abs(solution.controls - controls)))
             controls, accepted = solution.controls, True
             aimed_at = values["v_max"]  # the speed targets of the last accepted subproblem
-            states = rollout(x0, controls, request.step, self.gamma)
+            states = rollout(x0, controls, request.step, self.gamma, model)
             if change < self.settings.tolerance:
                 break
         if not accepted:
@@ -251,18 +262,18 @@ class ScpPlanner:
                 request, str(status), f"SCP subproblem not solved: {status}", start, iterations
             )
         coefficients, mask = stage_parabolas(
-            request, states[:, DI.S], self.settings.obstacle_slots, self.settings.obstacle_window
+            request, states[:, model.s], self.settings.obstacle_slots, self.settings.obstacle_window
         )
         speed_target = self.speed_targets(request, states, profile)
         terms = self.nonlinear_cost(request, states, controls, coefficients, mask, speed_target)
         margins = env.margins(controls, request.v0)
         plan = Plan(
             t=request.time + request.step * np.arange(self.steps + 1),
-            xy=states[:, [DI.X, DI.Y]],
-            heading=states[:, DI.PSI],
-            speed=states[:, DI.VX],
+            xy=states[:, [model.x, model.y]],
+            heading=states[:, model.heading],
+            speed=states[:, model.speed],
             accel=controls[:, 0],
-            sigma=states[:, DI.S],
+            sigma=states[:, model.s],
             states=states,
             controls=controls,
             model=self.model,

@@ -3,7 +3,8 @@
 The model (:class:`ConvexSubproblem`, CVXPY with Parameters, DPP) is the paper's MPC
 linearized about a trajectory (x_bar, u_bar), the rollout of u_bar: the Euler dynamics as
 x_{k+1} = A_k x_k + B_k u_k + c_k, entry by entry where A_k - I and B_k can be nonzero
-(:data:`planner_convex.linearize.STATE_JACOBIAN_ENTRIES`), the friction ellipse (a
+(the planning model's :class:`planner_convex.linearize.ConvexModel`: eq. (7) or the point
+mass, which also keeps v >= 0), the friction ellipse (a
 second-order cone per stage), the polygon, a_min <= u_x <= a_max, the obstacle parabolas'
 tangent planes (slack o per stage, per slot), the road corridor (slack r per stage), and the
 cost of eq. (13) with the reference linearized per stage, p(sigma) ~ a + b sigma, plus the
@@ -38,8 +39,7 @@ from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver
 
 from nearlimit.cost import MpcWeights
 from nearlimit.envelope import POLYGON_ROWS
-from nearlimit.planning import DI
-from planner_convex.linearize import CONTROL_JACOBIAN_ENTRIES, STATE_JACOBIAN_ENTRIES
+from planner_convex.linearize import DOUBLE_INTEGRATOR, ConvexModel
 
 logger = logging.getLogger(__name__)
 
@@ -89,40 +89,43 @@ class SubproblemSolution:
     refined: bool = False  # solved again with iterative refinement after falling short
 
 
-def parameter_shapes(steps: int, obstacle_slots: int) -> dict[str, tuple[int, ...]]:
-    """Name -> shape of every parameter of the subproblem with K = ``steps`` stages.
+def parameter_shapes(
+    steps: int, obstacle_slots: int, model: ConvexModel = DOUBLE_INTEGRATOR
+) -> dict[str, tuple[int, ...]]:
+    """Name -> shape of every parameter of the subproblem with K = ``steps`` stages, for a
+    model of n = ``model.nx`` states.
 
-    first (7,): A_0 x_0 + c_0, the part of x_1 the controls do not move; jacobian
-    (K - 1, len(STATE_JACOBIAN_ENTRIES)): A_k's entries there, k = 1..K-1; control_gain
-    (K, len(CONTROL_JACOBIAN_ENTRIES)): B_k's, k = 0..K-1; offset (K - 1, 7): c_k, k = 1..K-1;
+    first (n,): A_0 x_0 + c_0, the part of x_1 the controls do not move; jacobian
+    (K - 1, len(model.state_entries)): A_k's entries there, k = 1..K-1; control_gain
+    (K, len(model.control_entries)): B_k's, k = 0..K-1; offset (K - 1, n): c_k, k = 1..K-1;
     ax, bx, ay, by (K,): the reference lines; v_max (K,) m/s; inv_axes (K, 2): 1 / (alpha,
     beta); poly_a (POLYGON_ROWS, 2), poly_b (POLYGON_ROWS,): the polygon, padded
     (:meth:`nearlimit.envelope.AccelerationEnvelope.padded_polygon`); a_min, a_max (): m/s^2; g0, gx, gy
-    (K, slots): the parabolas' tangent planes; x_bar (K, 7) (states 1..K), u_bar (K, 2): the
+    (K, slots): the parabolas' tangent planes; x_bar (K, n) (states 1..K), u_bar (K, 2): the
     linearization point; road_nx, road_ny, road_lo, road_hi (K,): the corridor
     (:func:`nearlimit.corridor.road_corridor`). Per-stage rows are stages 1..K for states
     and 0..K-1 for controls.
     """
-    K, slots = steps, obstacle_slots
+    K, slots, n = steps, obstacle_slots, model.nx
     return {
-        "first": (7,),
-        "jacobian": (K - 1, len(STATE_JACOBIAN_ENTRIES)),
-        "control_gain": (K, len(CONTROL_JACOBIAN_ENTRIES)),
-        "offset": (K - 1, 7),
+        "first": (n,),
+        "jacobian": (K - 1, len(model.state_entries)),
+        "control_gain": (K, len(model.control_entries)),
+        "offset": (K - 1, n),
         "ax": (K,), "bx": (K,), "ay": (K,), "by": (K,),
         "v_max": (K,),
         "inv_axes": (K, 2),
         "poly_a": (POLYGON_ROWS, 2), "poly_b": (POLYGON_ROWS,),
         "a_min": (), "a_max": (),
         "g0": (K, slots), "gx": (K, slots), "gy": (K, slots),
-        "x_bar": (K, 7), "u_bar": (K, 2),
+        "x_bar": (K, n), "u_bar": (K, 2),
         "road_nx": (K,), "road_ny": (K,), "road_lo": (K,), "road_hi": (K,),
     }  # fmt: skip
 
 
 class ConvexSubproblem:
-    """The linearized MPC (module docstring) for ``steps`` stages; :meth:`solve` it with a
-    full set of parameter values (:func:`parameter_shapes`)."""
+    """The linearized MPC (module docstring) for ``steps`` stages of ``model``; :meth:`solve`
+    it with a full set of parameter values (:func:`parameter_shapes`)."""
 
     def __init__(
         self,
@@ -131,12 +134,14 @@ class ConvexSubproblem:
         trust_weight: float,
         obstacle_slots: int,
         solver_settings: ClarabelSettings,
+        model: ConvexModel = DOUBLE_INTEGRATOR,
     ):
         self.steps = steps
+        self.model = model
         self.solver_settings = solver_settings
         self.parameters = {
             name: cp.Parameter(shape, name=name)
-            for name, shape in parameter_shapes(steps, obstacle_slots).items()
+            for name, shape in parameter_shapes(steps, obstacle_slots, model).items()
         }
         self.problem, self._u = self._model(weights, trust_weight, obstacle_slots)
         if not self.problem.is_dpp():
@@ -155,21 +160,25 @@ class ConvexSubproblem:
         an affine expression gets an auxiliary copy: K more variables and equality rows).
         The slacks carry no o >= 0, r >= 0 rows: a negative slack would only tighten its
         constraints and raise its cost, so the optimum never takes one."""
-        K, p = self.steps, self.parameters
-        x = {row: cp.Variable(K, name=f"x_{row.name}") for row in DI}
+        K, p, model = self.steps, self.parameters, self.model
+        rows = tuple(model.states)
+        x = {row: cp.Variable(K, name=f"x_{row.name}") for row in rows}
         u = cp.Variable((K, 2), name="u")
         o = cp.Variable(K, name="o_tol")  # obstacle slack
         r = cp.Variable(K, name="r_tol")  # road-corridor slack (nearlimit.corridor)
-        step = {row: x[row][:-1] + p["offset"][:, row] for row in DI}  # x_{k+1}, k = 1..K-1
-        for e, (row, col) in enumerate(STATE_JACOBIAN_ENTRIES):
-            step[row] = step[row] + cp.multiply(p["jacobian"][:, e], x[col][:-1])
-        first = {row: p["first"][row] for row in DI}  # x_1
-        for e, (row, col) in enumerate(CONTROL_JACOBIAN_ENTRIES):
+        step = {row: x[row][:-1] + p["offset"][:, row] for row in rows}  # x_{k+1}, k = 1..K-1
+        for e, (row, col) in enumerate(model.state_entries):
+            step[row] = step[row] + cp.multiply(p["jacobian"][:, e], x[rows[col]][:-1])
+        first = {row: p["first"][row] for row in rows}  # x_1
+        for e, (row, col) in enumerate(model.control_entries):
             gain = p["control_gain"][:, e]
-            first[row] = first[row] + gain[0] * u[0, col]
-            step[row] = step[row] + cp.multiply(gain[1:], u[1:, col])
-        constraints = [x[row][0] == first[row] for row in DI]
-        constraints += [x[row][1:] == step[row] for row in DI]
+            first[rows[row]] = first[rows[row]] + gain[0] * u[0, col]
+            step[rows[row]] = step[rows[row]] + cp.multiply(gain[1:], u[1:, col])
+        constraints = [x[row][0] == first[row] for row in rows]
+        constraints += [x[row][1:] == step[row] for row in rows]
+        speed = x[rows[model.speed]]
+        if model.standstill:
+            constraints.append(speed >= 0)
         # the friction ellipse |(u_x / alpha, u_y / beta)| <= 1 as a cone with a constant bound
         constraints += [cp.SOC(np.ones(K), cp.multiply(p["inv_axes"], u), axis=1)]
         constraints += [
@@ -178,7 +187,7 @@ class ConvexSubproblem:
             u[:, 0] >= p["a_min"],
             u[:, 0] <= p["a_max"],
         ]
-        X, Y, sigma = x[DI.X], x[DI.Y], x[DI.S]
+        X, Y, sigma = x[rows[model.x]], x[rows[model.y]], x[rows[model.s]]
         for j in range(slots):
             plane = p["g0"][:, j] + cp.multiply(p["gx"][:, j], X) + cp.multiply(p["gy"][:, j], Y)
             constraints.append(o >= plane)
@@ -186,10 +195,10 @@ class ConvexSubproblem:
         constraints += [across <= p["road_hi"] + r, across >= p["road_lo"] - r]
         w = weights
         proximal = sum(
-            rho * cp.sum_squares(x[row]) - 2 * rho * (p["x_bar"][:, row] @ x[row]) for row in DI
+            rho * cp.sum_squares(x[row]) - 2 * rho * (p["x_bar"][:, row] @ x[row]) for row in rows
         )
         cost = (
-            w.speed * (cp.sum_squares(x[DI.VX]) - 2 * (p["v_max"] @ x[DI.VX]))  # |v_max - v_x|^2
+            w.speed * (cp.sum_squares(speed) - 2 * (p["v_max"] @ speed))  # |v_max - v|^2
             + w.x * cp.sum_squares(X - p["ax"] - cp.multiply(p["bx"], sigma))
             + w.y * cp.sum_squares(Y - p["ay"] - cp.multiply(p["by"], sigma))
             + w.obstacle * cp.sum_squares(o)

@@ -56,6 +56,7 @@ from nearlimit.models import (
     double_integrator,
     kinematic_bicycle,
     point_mass,
+    point_mass_state,
 )
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
@@ -326,8 +327,7 @@ def initial_state(request: PlanRequest, model: Model) -> np.ndarray:
     if model == "double-integrator":
         return np.concatenate([x, [0.0]])
     if model == "point-mass":
-        course = x[DI.PSI] + np.arctan2(x[DI.VY], x[DI.VX])
-        return np.array([x[DI.X], x[DI.Y], course, np.hypot(x[DI.VX], x[DI.VY]), 0.0])
+        return point_mass_state(x)
     return np.array([x[DI.X], x[DI.Y], x[DI.PSI], np.hypot(x[DI.VX], x[DI.VY]), 0.0])
 
 

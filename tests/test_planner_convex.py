@@ -12,13 +12,14 @@ from hypothesis import strategies as st
 
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import prepare_request
-from nearlimit.models import double_integrator
+from nearlimit.models import PM, double_integrator, point_mass
 from nearlimit.obstacles import CircleObstacle, bounding_parabola, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
+from nearlimit.plan_acceleration import planned_acceleration
 from planner_convex import ScpPlanner, ScpSettings
 from planner_convex.linearize import (
-    CONTROL_JACOBIAN_ENTRIES,
-    STATE_JACOBIAN_ENTRIES,
+    DOUBLE_INTEGRATOR,
+    POINT_MASS,
     euler_jacobians,
     parabola_planes,
     rollout,
@@ -34,6 +35,11 @@ STRAIGHT = ReferencePath.from_segments([Straight(400.0)])
 @pytest.fixture(scope="module")
 def scp():
     return ScpPlanner(gamma=ENV.gamma)
+
+
+@pytest.fixture(scope="module")
+def scp_point_mass():
+    return ScpPlanner(gamma=ENV.gamma, model="point-mass")
 
 
 def _request(path, s, speed, offset=0.0, obstacles=(), time=0.0):
@@ -138,20 +144,28 @@ def test_rollout_is_the_step_by_step_euler_recursion(seed, speed, heading):
     np.testing.assert_array_equal(rollout(x0, controls, 0.2, ENV.gamma), np.array(expected))
 
 
-def test_euler_jacobians_are_the_model_linearized():
-    """Against central differences of the Euler step of nearlimit.models.double_integrator,
-    and zero outside the entries the subproblem models."""
+@pytest.mark.parametrize("model", [DOUBLE_INTEGRATOR, POINT_MASS], ids=lambda m: m.name)
+def test_euler_jacobians_are_the_model_linearized(model):
+    """Against central differences of the Euler step of the model in nearlimit.models, and
+    zero outside the entries the subproblem models."""
     rng = np.random.default_rng(5)
     controls = rng.normal(0.0, 3.0, size=(15, 2))
-    states = rollout(np.array([3.0, -2.0, 0.4, 12.0, 0.5, 0.1, 0.0]), controls, 0.2, ENV.gamma)
-    A, B, c = euler_jacobians(states, controls, 0.2, ENV.gamma)
+    start = {
+        DOUBLE_INTEGRATOR: [3.0, -2.0, 0.4, 12.0, 0.5, 0.1, 0.0],
+        POINT_MASS: [3.0, -2.0, 0.4, 6.0, 0.0],
+    }
+    states = rollout(np.array(start[model]), controls, 0.2, ENV.gamma, model)
+    A, B, c = euler_jacobians(states, controls, 0.2, ENV.gamma, model)
 
     def euler(x, u):
+        if model is POINT_MASS:
+            return x + 0.2 * point_mass(x, u)
         return x + 0.2 * double_integrator(x, u, ENV.gamma)
 
+    n = model.nx
     for k in range(15):
         x, u = states[k], controls[k]
-        for j, e in enumerate(np.eye(7) * 1e-6):
+        for j, e in enumerate(np.eye(n) * 1e-6):
             np.testing.assert_allclose(
                 A[k][:, j], (euler(x + e, u) - euler(x - e, u)) / 2e-6, atol=1e-7
             )
@@ -160,10 +174,10 @@ def test_euler_jacobians_are_the_model_linearized():
                 B[k][:, j], (euler(x, u + e) - euler(x, u - e)) / 2e-6, atol=1e-7
             )
         np.testing.assert_allclose(A[k] @ x + B[k] @ u + c[k], states[k + 1], atol=1e-9)
-    outside_A = np.ones((7, 7), bool) & ~np.eye(7, dtype=bool)
-    outside_A[tuple(np.array(STATE_JACOBIAN_ENTRIES).T)] = False
-    outside_B = np.ones((7, 2), bool)
-    outside_B[tuple(np.array(CONTROL_JACOBIAN_ENTRIES).T)] = False
+    outside_A = np.ones((n, n), bool) & ~np.eye(n, dtype=bool)
+    outside_A[tuple(np.array(model.state_entries).T)] = False
+    outside_B = np.ones((n, 2), bool)
+    outside_B[tuple(np.array(model.control_entries).T)] = False
     assert np.all(A[:, outside_A] == 0) and np.all(B[:, outside_B] == 0)
 
 
@@ -192,6 +206,47 @@ def test_plans_satisfy_the_convex_constraints_and_the_dynamics(scp, path, share,
         )
         assert np.max(np.abs(plan.states[k + 1] - step)) <= 1e-9
     assert np.all(np.diff(plan.sigma) >= -1e-9)
+
+
+@settings(max_examples=10)
+@given(
+    path=paths, share=st.floats(0.05, 0.8), speed=st.floats(2.0, 35.0), offset=st.floats(-1.0, 1.0)
+)
+def test_point_mass_plans_satisfy_the_envelope_the_dynamics_and_move_within_grip(
+    scp_point_mass, path, share, speed, offset
+):
+    """The point mass's plans: its Euler dynamics exactly, the envelope, never backwards, and
+    positions that accelerate by no more than the envelope's reach (1 % for the chords)."""
+    request = _request(path, share * path.length, speed, offset)
+    scp_point_mass.reset()
+    plan = scp_point_mass.plan(request)
+    assert plan.success, plan.message
+    assert request.envelope.margins(plan.controls, request.v0).min() >= -1e-6
+    for k in range(request.steps):
+        step = plan.states[k] + request.step * point_mass(plan.states[k], plan.controls[k])
+        assert np.max(np.abs(plan.states[k + 1] - step)) <= 1e-9
+    assert plan.states[:, PM.V].min() >= -1e-6
+    assert np.all(np.diff(plan.sigma) >= -1e-9)
+    assert planned_acceleration(plan).max() <= 1.01 * max(ENV.alpha, ENV.beta)
+
+
+def test_iterated_to_tolerance_the_point_mass_scp_meets_its_converged_nlp():
+    """The two transcriptions of the point mass (CVXPY's linearizations, CasADi's NLP) reach
+    the same optimum on a request entering the paper's first curve."""
+    request = _request(PAPER, 90.0, 12.0)
+    paper_targets = NlpSettings(stage_speed_bounds=False)
+    reference = NlpPlanner(
+        model="point-mass", mode="converged", gamma=ENV.gamma, settings=paper_targets
+    ).plan(request)
+    tight = ScpPlanner(
+        gamma=ENV.gamma,
+        settings=ScpSettings(max_iterations=60, tolerance=1e-7, stage_speed_bounds=False),
+        model="point-mass",
+    )
+    plan = tight.plan(request)
+    assert plan.success and reference.success
+    assert np.max(np.hypot(*(plan.xy - reference.xy).T)) <= 0.05
+    assert plan.cost == pytest.approx(reference.cost, rel=5e-3)
 
 
 @given(
