@@ -39,6 +39,7 @@ def ablation_steps() -> list[tuple[str, Setup]]:
     add("+ road bounds in the MPCs", horizon={"road_bounds": True})
     add("+ parabolas opened to the swerve", horizon={"swerve_parabolas": True})
     add("+ stall escape", stall_escape=True)
+    add("+ point mass, not eq. (7) (pitfall 29)", point_mass=True)
     add("+ safety guard (= defaults)", safety_guard=True)
     return steps
 

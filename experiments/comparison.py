@@ -76,6 +76,7 @@ def run_planner(
         car_geometry(vehicle),
         setup.safety_guard,
         bare,
+        setup.point_mass,
     )
     controller = make_controller(
         setup.controller, vehicle, scenario.mu, config.control_period, setup.friction_cap

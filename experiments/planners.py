@@ -10,15 +10,13 @@ from nearlimit.horizon import HorizonConfig
 from nearlimit.planning import Planner
 from sim.vehicle import VehicleParams
 
-AVAILABLE = {
+AVAILABLE = {  # name -> (the paper's model, how it is solved); with point_mass (the default)
+    # the double integrator is planned as the point mass (make_bare_planner)
     "nlp": ("double-integrator", "realtime"),
     "nlp-converged": ("double-integrator", "converged"),
-    "nlp-pm": ("point-mass", "realtime"),
-    "nlp-pm-converged": ("point-mass", "converged"),
     "kinematic": ("kinematic-bicycle", "realtime"),
     "kinematic-converged": ("kinematic-bicycle", "converged"),
     "scp": ("double-integrator", "scp"),
-    "scp-pm": ("point-mass", "scp"),
     "qss-tracker": ("path", "qss"),
     "reactive": ("frenet", "commonroad"),  # needs the [commonroad] extra (planner_reactive)
 }
@@ -50,9 +48,11 @@ def make_planner(
     car: CarGeometry | None = None,
     safety_guard: bool = True,
     bare: Planner | None = None,
+    point_mass: bool = True,
 ) -> Planner:
     """A planner by its command-line name; ``qss-tracker`` and ``reactive`` need the scenario
-    (its path; reactive also its road's half width).
+    (its path; reactive also its road's half width). ``point_mass``: nlp and scp plan with
+    the point mass in its velocity frame instead of eq. (7) (docs/design.md, pitfall 29).
     ``stage_speed_bounds`` turns on the per-stage v_max of the MPC planners (pitfall 4);
     ``stall_escape`` wraps them in :class:`nearlimit.escape.StallEscape`; ``car`` is the car
     the planners see (the bicycle's geometry, the road corridor's inset, the guard's footprint;
@@ -81,7 +81,9 @@ def make_planner(
     if name == "reactive":
         planner = _reactive_planner(scenario, car)
     else:
-        planner = bare or make_bare_planner(name, envelope, horizon, stage_speed_bounds, car)
+        planner = bare or make_bare_planner(
+            name, envelope, horizon, stage_speed_bounds, car, point_mass
+        )
     if stall_escape and name != "reactive":
         from nearlimit.escape import StallEscape
 
@@ -112,15 +114,19 @@ def make_bare_planner(
     horizon: HorizonConfig | None,
     stage_speed_bounds: bool,
     car: CarGeometry,
+    point_mass: bool = True,
 ) -> Planner:
     """The MPC behind an MPC planner's name (not ``qss-tracker``), unwrapped: the solver built
     once (the CasADi build, the CVXPY compile). It depends on the envelope only through its
-    gamma (each request carries the envelope scaled to its mu), not on the scenario."""
+    gamma (each request carries the envelope scaled to its mu), not on the scenario.
+    ``point_mass``: the double integrator's planners plan with the point mass."""
     if name in SCENARIO_PLANNERS:
         raise UnknownPlannerError(
             f"planner {name!r} is built from the scenario (make_planner): it has no bare MPC"
         )
     model, mode = AVAILABLE[name]
+    if point_mass and model == "double-integrator":
+        model = "point-mass"
     if mode == "scp":
         from planner_convex import ScpPlanner, ScpSettings
 

@@ -19,6 +19,7 @@ class Setup:
     stage_speed_bounds: bool = True  # docs/design.md, pitfall 4, in planner_nlp and planner_convex
     safety_guard: bool = True  # nearlimit.guard: every plan checked before it is driven
     stall_escape: bool = True  # nearlimit.escape: a second guess when a plan stops for an obstacle
+    point_mass: bool = True  # nlp and scp plan with the point mass, not eq. (7): pitfall 29
     horizon: HorizonConfig = field(default_factory=HorizonConfig)  # pitfalls 3 and 5
     replan_period: float = 0.1  # s, the paper's; a multiple of the 10 ms controller period
 
@@ -35,6 +36,7 @@ def paper_setup() -> Setup:
         stage_speed_bounds=False,
         stall_escape=False,
         safety_guard=False,
+        point_mass=False,
         horizon=HorizonConfig(
             reference="poly",
             window="paper",

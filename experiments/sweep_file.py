@@ -38,6 +38,7 @@ SETUP_FLAGS = {  # sweep-file key -> Setup field the flag turns off
     "no-stage-speed-bounds": "stage_speed_bounds",
     "no-stall-escape": "stall_escape",
     "no-safety-guard": "safety_guard",
+    "no-point-mass": "point_mass",
 }
 HORIZON_FLAGS = {  # sweep-file key -> HorizonConfig field the flag turns off
     "no-road-bounds": "road_bounds",

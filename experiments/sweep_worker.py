@@ -78,11 +78,18 @@ def _bare_planner(task: CellTask) -> Planner | None:
     built = getattr(_local, "planners", None)
     if built is None:
         built = _local.planners = {}
-    settings = (name, task.envelope.gamma, task.setup.horizon, task.setup.stage_speed_bounds)
+    setup = task.setup
+    settings = (
+        name,
+        task.envelope.gamma,
+        setup.horizon,
+        setup.stage_speed_bounds,
+        setup.point_mass,
+    )
     if settings not in built:
         car = car_geometry(VehicleParams())
         built[settings] = make_bare_planner(
-            name, task.envelope, task.setup.horizon, task.setup.stage_speed_bounds, car
+            name, task.envelope, setup.horizon, setup.stage_speed_bounds, car, setup.point_mass
         )
     planner = built[settings]
     planner.forget_solver_memory()

@@ -11,7 +11,7 @@ Logged (entity paths):
   parabola), ``solver/solve_time_ms``, ``solver/iterations``, ``solver/cost/<term>``,
   ``speed/v_max`` (the paper's one bound), ``speed/stage_target`` (the MPC's target for its
   next stage: the per-stage speed target), ``solver/envelope_usage`` (max over the plan of (u_x/alpha)^2 +
-  (u_y/beta)^2, double-integrator plans), ``world/rejected`` (the plans the safety guard
+  (u_y/beta)^2, double-integrator and point-mass plans), ``world/rejected`` (the plans the safety guard
   rejected for that request, one strip each), ``solver/rejected`` (how many) and a ``log``
   text line for each failure, fallback, rejected plan (with its reason) and emergency plan.
 - Per controller step (sent as columns when the run ends, which keeps the overhead low):
@@ -159,7 +159,7 @@ class RerunObserver:
         rec.log("speed/v_max", rr.Scalars(request.v_max))
         if plan.speed_target.size:
             rec.log("speed/stage_target", rr.Scalars(float(plan.speed_target[0])))
-        if plan.model == "double-integrator" and plan.controls.shape[1] == 2:
+        if plan.model in ("double-integrator", "point-mass") and plan.controls.shape[1] == 2:
             env = request.envelope
             usage = (plan.controls[:, 0] / env.alpha) ** 2 + (plan.controls[:, 1] / env.beta) ** 2
             rec.log("solver/envelope_usage", rr.Scalars(float(usage.max())))

@@ -30,6 +30,7 @@ def setup_from(args: argparse.Namespace):
         stage_speed_bounds=not args.no_stage_speed_bounds,
         stall_escape=not args.no_stall_escape,
         safety_guard=not args.no_safety_guard,
+        point_mass=not args.no_point_mass,
         horizon=HorizonConfig(
             road_bounds=not args.no_road_bounds, swerve_parabolas=not args.no_swerve_parabolas
         ),
@@ -101,6 +102,12 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         "--no-stage-speed-bounds",
         action="store_true",
         help="MPC planners: the paper's one v_max for the whole horizon, not one per stage",
+    )
+    parser.add_argument(
+        "--no-point-mass",
+        action="store_true",
+        help="nlp and scp: plan with the paper's double integrator, eq. (7), whose body turns "
+        "for free (docs/design.md, pitfall 29), not with the point mass in its velocity frame",
     )
     parser.add_argument(
         "--no-stall-escape",
