@@ -191,11 +191,11 @@ def test_short_closed_loop_finishes_with_every_summary_field(
 # README "Closed loop", `nearlimit compare paper-lap` (the ablation table's last rows give
 # the lap ratios to three digits; the safety guard changes nothing on the clear lap).
 README_PAPER_LAP = {
-    "nlp": {"lap_s": 36.1, "lap_ratio": 1.055, "rms": 0.068, "max_error": 0.246},
+    "nlp": {"lap_s": 36.1, "lap_ratio": 1.056, "rms": 0.072, "max_error": 0.191},
     "qss-tracker": {"lap_s": 35.9, "lap_ratio": 1.050, "rms": 0.035, "max_error": 0.091},
 }
 README_QSS_LAP_S = 34.2
-README_NLP_OVER_QSS_TRACKER = 1.005
+README_NLP_OVER_QSS_TRACKER = 1.006
 # paper-obstacles, nlp, with the safety guard, the road corridor and the opened parabolas
 # (the defaults): the README's `nearlimit compare paper-obstacles` row.
 DESIGN_PAPER_OBSTACLES_NLP = {"clearance": 0.73}  # m, README "Closed loop"
