@@ -196,16 +196,23 @@ paths = st.one_of(
 )
 def test_plans_satisfy_the_convex_constraints_and_the_dynamics(scp, path, share, speed, offset):
     request = _request(path, share * path.length, speed, offset)
-    scp.reset()
-    plan = scp.plan(request)
+    _planned_within_envelope_and_dynamics(
+        scp, request, lambda x, u: double_integrator(x, u, ENV.gamma)
+    )
+
+
+def _planned_within_envelope_and_dynamics(planner, request, derivative):
+    """``planner``'s plan for ``request`` (reset first): successful, inside the envelope, its
+    Euler steps of ``derivative`` (state, control) -> d(state)/dt exact, sigma not falling."""
+    planner.reset()
+    plan = planner.plan(request)
     assert plan.success, plan.message
     assert request.envelope.margins(plan.controls, request.v0).min() >= -1e-6
     for k in range(request.steps):
-        step = plan.states[k] + request.step * double_integrator(
-            plan.states[k], plan.controls[k], ENV.gamma
-        )
+        step = plan.states[k] + request.step * derivative(plan.states[k], plan.controls[k])
         assert np.max(np.abs(plan.states[k + 1] - step)) <= 1e-9
     assert np.all(np.diff(plan.sigma) >= -1e-9)
+    return plan
 
 
 @settings(max_examples=10)
@@ -218,15 +225,8 @@ def test_point_mass_plans_satisfy_the_envelope_the_dynamics_and_move_within_grip
     """The point mass's plans: its Euler dynamics exactly, the envelope, never backwards, and
     positions that accelerate by no more than the envelope's reach (1 % for the chords)."""
     request = _request(path, share * path.length, speed, offset)
-    scp_point_mass.reset()
-    plan = scp_point_mass.plan(request)
-    assert plan.success, plan.message
-    assert request.envelope.margins(plan.controls, request.v0).min() >= -1e-6
-    for k in range(request.steps):
-        step = plan.states[k] + request.step * point_mass(plan.states[k], plan.controls[k])
-        assert np.max(np.abs(plan.states[k + 1] - step)) <= 1e-9
+    plan = _planned_within_envelope_and_dynamics(scp_point_mass, request, point_mass)
     assert plan.states[:, PM.V].min() >= -1e-6
-    assert np.all(np.diff(plan.sigma) >= -1e-9)
     assert planned_acceleration(plan).max() <= 1.01 * max(ENV.alpha, ENV.beta)
 
 
