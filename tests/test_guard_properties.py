@@ -33,10 +33,11 @@ HALF_WIDTH = 5.0
 
 @pytest.fixture(scope="module")
 def planners():
-    return {
-        "nlp": NlpPlanner(gamma=ENV.gamma),
+    return {  # the planners by name as the command line builds them (nlp, scp: the point mass)
+        "nlp": NlpPlanner(model="point-mass", gamma=ENV.gamma),
         "kinematic": NlpPlanner(model="kinematic-bicycle", gamma=ENV.gamma),
-        "scp": ScpPlanner(gamma=ENV.gamma),
+        "scp": ScpPlanner(gamma=ENV.gamma, model="point-mass"),
+        "nlp-eq7": NlpPlanner(gamma=ENV.gamma),
     }
 
 
@@ -73,7 +74,7 @@ def _request(path, speed, obstacles, time=0.0, state=None):
     )
 
 
-@pytest.mark.parametrize("name", ["nlp", "scp", "kinematic"])
+@pytest.mark.parametrize("name", ["nlp", "scp", "kinematic", "nlp-eq7"])
 @settings(max_examples=20)
 @given(scene=scenes())
 def test_guarded_plans_pass_the_check_or_are_emergency_plans(planners, name, scene):
@@ -85,7 +86,7 @@ def test_guarded_plans_pass_the_check_or_are_emergency_plans(planners, name, sce
     first = guard.plan(request)
     verdict = check_plan(first, path, HALF_WIDTH, obstacles, CAR, CHECK_MARGIN)
     assert verdict.safe or first.emergency, verdict.reason
-    if not first.emergency and first.model == "double-integrator":
+    if not first.emergency and first.model in ("double-integrator", "point-mass"):
         assert np.all(request.envelope.margins(first.controls, request.v0) >= -1e-2)
     # The next replanning, 0.1 s on, from where the plan said the car would be.
     xy, heading, v, _ = first.sample(0.1)
