@@ -149,6 +149,48 @@ def test_a_guarded_planner_needs_its_scenario_and_a_bare_one_does_not():
     assert bare.name == "scp" and not hasattr(bare, "planner")
 
 
+@pytest.mark.parametrize("name", ["nlp", "nlp-converged", "scp", "kinematic"])
+def test_the_double_integrators_planners_plan_with_the_point_mass_unless_told(name):
+    """nlp and scp plan with the point mass by default and with eq. (7) under
+    ``point_mass=False`` (``--no-point-mass``); the bicycle is the bicycle either way. Read off
+    the plan each returns, not the planner's attribute."""
+    from experiments.planners import make_planner
+    from nearlimit.envelope import identified_envelope
+    from nearlimit.horizon import prepare_request
+    from nearlimit.path import paper_path
+
+    envelope, path = identified_envelope(), paper_path()
+    xy = path.position(50.0)
+    request = prepare_request(
+        [xy[0], xy[1], float(path.heading_at(50.0)), 15.0, 0.0, 0.0],
+        path,
+        envelope,
+        1.0,
+        s_hint=50.0,
+    )
+    models = []
+    for point_mass in (True, False):
+        planner = make_planner(
+            name, envelope, stall_escape=False, safety_guard=False, point_mass=point_mass
+        )
+        plan = planner.plan(request)
+        assert plan.success, plan.message
+        models.append((plan.model, plan.states.shape[1]))
+    if name == "kinematic":
+        assert models == [("kinematic-bicycle", 5)] * 2
+    else:
+        assert models == [("point-mass", 5), ("double-integrator", 7)]
+
+
+def test_no_point_mass_is_a_run_option():
+    from experiments.cli.parser import build_parser
+    from experiments.cli.run_options import setup_from
+
+    args = build_parser().parse_args(["run", "paper-lap", "--no-point-mass"])
+    assert setup_from(args).point_mass is False
+    assert setup_from(build_parser().parse_args(["run", "paper-lap"])).point_mass is True
+
+
 @pytest.mark.parametrize("period", ["0", "-0.1", "0.015", "fast"])
 def test_a_bad_replanning_period_is_refused_naming_it(period, capsys, tmp_path):
     with pytest.raises(SystemExit) as stop:
