@@ -16,6 +16,7 @@ symbolic input (via :func:`numerics.symbolic.vertcat`); CasADi must be in its nu
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
@@ -109,12 +110,38 @@ def point_mass(state, control):
     )
 
 
-def point_mass_state(state: np.ndarray) -> np.ndarray:
-    """The point mass's state (5,) [X, Y, chi, v, s = 0] of a double-integrator state (6,)
-    [X, Y, psi, v_x, v_y, v_psi] (:class:`~nearlimit.planning.DI`): the course is the heading
-    plus the sideslip, the speed the whole speed."""
-    course = state[DI.PSI] + np.arctan2(state[DI.VY], state[DI.VX])
-    return np.array([state[DI.X], state[DI.Y], course, np.hypot(state[DI.VX], state[DI.VY]), 0.0])
+@dataclass(frozen=True)
+class ModelIndices:
+    """Where a model keeps what every plan reports: state rows and the longitudinal control."""
+
+    x: int
+    y: int
+    heading: int  # the body's heading (bicycle, eq. 7) or the course (point mass)
+    speed: int  # the longitudinal (eq. 7) or the whole speed
+    s: int
+    accel: int  # control row of the longitudinal acceleration
+
+
+MODEL_INDICES: dict[str, ModelIndices] = {
+    "double-integrator": ModelIndices(DI.X, DI.Y, DI.PSI, DI.VX, DI.S, DIU.UX),
+    "kinematic-bicycle": ModelIndices(KB.X, KB.Y, KB.PSI, KB.V, KB.S, KBU.A),
+    "point-mass": ModelIndices(PM.X, PM.Y, PM.COURSE, PM.V, PM.S, PMU.TANGENTIAL),
+}
+
+
+def model_state(state: np.ndarray, model: str) -> np.ndarray:
+    """x(t0) (eq. 11c) in ``model``'s layout, with s = 0, from a request's state (6,) [X, Y,
+    psi, v_x, v_y, v_psi] (:class:`~nearlimit.planning.DI`): eq. (7)'s as it is; the bicycle's
+    with the whole speed; the point mass's with the course (the heading plus the sideslip)
+    and the whole speed."""
+    x = np.asarray(state, dtype=float)
+    if model == "double-integrator":
+        return np.concatenate([x, [0.0]])
+    speed = np.hypot(x[DI.VX], x[DI.VY])
+    if model == "point-mass":
+        course = x[DI.PSI] + np.arctan2(x[DI.VY], x[DI.VX])
+        return np.array([x[DI.X], x[DI.Y], course, speed, 0.0])
+    return np.array([x[DI.X], x[DI.Y], x[DI.PSI], speed, 0.0])
 
 
 def bicycle_slip(delta, cg_to_front: float, cg_to_rear: float):

@@ -21,12 +21,13 @@ import numpy as np
 
 from nearlimit.models import (
     DIU,
+    MODEL_INDICES,
     PM,
     PMU,
     TURNING_SPEED_FLOOR,
+    ModelIndices,
     double_integrator,
     point_mass,
-    point_mass_state,
 )
 from nearlimit.planning import DI, PlanRequest
 
@@ -50,41 +51,32 @@ POINT_MASS_CONTROL_ENTRIES = ((PM.V, PMU.TANGENTIAL), (PM.COURSE, PMU.NORMAL))
 
 @dataclass(frozen=True)
 class ConvexModel:
-    """A planning model as the SCP's subproblem sees it: its state rows, where its Euler
-    step's Jacobians can be nonzero, and which rows hold the position, the arc length, the
-    speed and the heading. ``standstill``: the speed is signed (s_dot = v), so the
+    """A planning model as the SCP's subproblem sees it: its state rows and where its Euler
+    step's Jacobians can be nonzero (``indices``: where it keeps the position, the arc length,
+    the speed and the heading). ``standstill``: the speed is signed (s_dot = v), so the
     subproblem keeps v >= 0 (braking past a stop would plan backwards)."""
 
-    name: str  # the Plan's model
+    name: str  # the Plan's model, a key of nearlimit.models.MODEL_INDICES
     states: type[IntEnum]
     state_entries: tuple[tuple[int, int], ...]
     control_entries: tuple[tuple[int, int], ...]
-    x: int
-    y: int
-    s: int
-    speed: int
-    heading: int
     standstill: bool
 
     @property
     def nx(self) -> int:
         return len(self.states)
 
-    def initial_state(self, state: np.ndarray) -> np.ndarray:
-        """x(t0) in this model's layout (s = 0) from a request's state (6,) (:class:`DI`)."""
-        if self.name == "point-mass":
-            return point_mass_state(state)
-        return np.concatenate([state, [0.0]])
+    @property
+    def indices(self) -> ModelIndices:
+        return MODEL_INDICES[self.name]
 
 
 DOUBLE_INTEGRATOR = ConvexModel(
-    "double-integrator", DI, STATE_JACOBIAN_ENTRIES, CONTROL_JACOBIAN_ENTRIES,
-    DI.X, DI.Y, DI.S, DI.VX, DI.PSI, standstill=False,
-)  # fmt: skip
+    "double-integrator", DI, STATE_JACOBIAN_ENTRIES, CONTROL_JACOBIAN_ENTRIES, standstill=False
+)
 POINT_MASS = ConvexModel(
-    "point-mass", PM, POINT_MASS_STATE_ENTRIES, POINT_MASS_CONTROL_ENTRIES,
-    PM.X, PM.Y, PM.S, PM.V, PM.COURSE, standstill=True,
-)  # fmt: skip
+    "point-mass", PM, POINT_MASS_STATE_ENTRIES, POINT_MASS_CONTROL_ENTRIES, standstill=True
+)
 CONVEX_MODELS = {model.name: model for model in (DOUBLE_INTEGRATOR, POINT_MASS)}
 
 

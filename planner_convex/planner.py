@@ -35,6 +35,7 @@ from nearlimit.corridor import ROAD_MARGIN, corridor_inset, road_corridor
 from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds, stage_speed_profile
+from nearlimit.models import model_state
 from nearlimit.planning import Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from planner_convex.linearize import (
@@ -88,6 +89,7 @@ class ScpPlanner:
             raise ValueError(f"unknown model {model!r}: one of {', '.join(CONVEX_MODELS)}")
         self.model = model
         self._model = CONVEX_MODELS[model]
+        self._index = self._model.indices
         self.gamma = float(gamma)
         self.horizon = horizon or HorizonConfig()
         self.settings = settings or ScpSettings()
@@ -139,12 +141,12 @@ class ScpPlanner:
     def _linearization(self, request, states, controls, coefficients, mask) -> dict:
         """The subproblem's parameters that depend on the linearization point (states
         (K+1, n), controls (K, 2), the stages' parabolas ``coefficients`` / ``mask``)."""
-        model = self._model
+        model, index = self._model, self._index
         A, B, c = euler_jacobians(states, controls, request.step, self.gamma, model)
-        ax, bx, ay, by = reference_lines(request, states[1:, model.s])
-        g0, gx, gy = parabola_planes(coefficients, mask, states[1:, model.x], states[1:, model.y])
+        ax, bx, ay, by = reference_lines(request, states[1:, index.s])
+        g0, gx, gy = parabola_planes(coefficients, mask, states[1:, index.x], states[1:, index.y])
         normals, lower, upper = road_corridor(
-            request, states[1:, model.s], self.road_inset, states[1:, [model.x, model.y]]
+            request, states[1:, index.s], self.road_inset, states[1:, [index.x, index.y]]
         )
         rows, cols = np.array(model.state_entries).T
         control_rows, control_cols = np.array(model.control_entries).T
@@ -168,10 +170,10 @@ class ScpPlanner:
     def road_slack(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
         """(K,) m: how far each stage's centre of gravity is beyond the corridor, linearized
         at the stage's own closest reference point (exact to first order)."""
-        model = self._model
-        position = states[1:, [model.x, model.y]]
+        index = self._index
+        position = states[1:, [index.x, index.y]]
         normals, lower, upper = road_corridor(
-            request, states[1:, model.s], self.road_inset, position
+            request, states[1:, index.s], self.road_inset, position
         )
         across = np.sum(normals * position, axis=1)
         return np.maximum(np.maximum(across - upper, lower - across), 0.0)
@@ -184,7 +186,7 @@ class ScpPlanner:
         request's :func:`nearlimit.horizon.stage_speed_profile`, computed once per plan."""
         if not self.settings.stage_speed_bounds:
             return stage_speed_bounds(request, None)
-        return stage_speed_bounds(request, states[:, self._model.s], profile=profile)
+        return stage_speed_bounds(request, states[:, self._index.s], profile=profile)
 
     def nonlinear_cost(
         self, request: PlanRequest, states, controls, coefficients, mask, speed_target
@@ -193,16 +195,16 @@ class ScpPlanner:
         ``speed_target`` (K,) m/s is v_max per stage."""
         w = self.settings.weights
         w_v, w_x, w_y, w_o, w_u = w.speed, w.x, w.y, w.obstacle, w.control
-        nxt, model = states[1:], self._model
-        px, py = request.reference(nxt[:, model.s])
+        nxt, index = states[1:], self._index
+        px, py = request.reference(nxt[:, index.s])
         c0, c1, c2, c3, c4, c5 = np.moveaxis(coefficients, -1, 0)
-        X, Y = nxt[:, model.x][:, None], nxt[:, model.y][:, None]
+        X, Y = nxt[:, index.x][:, None], nxt[:, index.y][:, None]
         values = mask * (c0 + c1 * X + c2 * Y + c3 * X * X + c4 * X * Y + c5 * Y * Y)
         slack = np.maximum(np.max(values, axis=1, initial=0.0), 0.0)
         return {
-            "speed": float(w_v * np.sum((speed_target - nxt[:, model.speed]) ** 2)),
-            "x": float(w_x * np.sum((nxt[:, model.x] - px) ** 2)),
-            "y": float(w_y * np.sum((nxt[:, model.y] - py) ** 2)),
+            "speed": float(w_v * np.sum((speed_target - nxt[:, index.speed]) ** 2)),
+            "x": float(w_x * np.sum((nxt[:, index.x] - px) ** 2)),
+            "y": float(w_y * np.sum((nxt[:, index.y] - py) ** 2)),
             "obstacle": float(w_o * np.sum(slack**2)),
             "road": float(w.road * np.sum(self.road_slack(request, states) ** 2)),
             "control": float(w_u * np.sum(controls**2)),
@@ -217,8 +219,8 @@ class ScpPlanner:
             )
         if not np.all(np.isfinite(request.state)):
             return self._fail(request, "invalid request", "state is not finite", start)
-        env, model = request.envelope, self._model
-        x0 = model.initial_state(request.state)
+        env, model, index = request.envelope, self._model, self._index
+        x0 = model_state(request.state, self.model)
         polygon_matrix, polygon_rhs = env.padded_polygon()
         fixed = {
             "inv_axes": np.tile([1.0 / env.alpha, 1.0 / env.beta], (self.steps, 1)),
@@ -240,7 +242,7 @@ class ScpPlanner:
         for iterations in range(1, self.settings.max_iterations + 1):  # noqa: B007 - reported
             coefficients, mask = stage_parabolas(
                 request,
-                states[:, model.s],
+                states[:, index.s],
                 self.settings.obstacle_slots,
                 self.settings.obstacle_window,
             )
@@ -262,18 +264,18 @@ class ScpPlanner:
                 request, str(status), f"SCP subproblem not solved: {status}", start, iterations
             )
         coefficients, mask = stage_parabolas(
-            request, states[:, model.s], self.settings.obstacle_slots, self.settings.obstacle_window
+            request, states[:, index.s], self.settings.obstacle_slots, self.settings.obstacle_window
         )
         speed_target = self.speed_targets(request, states, profile)
         terms = self.nonlinear_cost(request, states, controls, coefficients, mask, speed_target)
         margins = env.margins(controls, request.v0)
         plan = Plan(
             t=request.time + request.step * np.arange(self.steps + 1),
-            xy=states[:, [model.x, model.y]],
-            heading=states[:, model.heading],
-            speed=states[:, model.speed],
+            xy=states[:, [index.x, index.y]],
+            heading=states[:, index.heading],
+            speed=states[:, index.speed],
             accel=controls[:, 0],
-            sigma=states[:, model.s],
+            sigma=states[:, index.s],
             states=states,
             controls=controls,
             model=self.model,

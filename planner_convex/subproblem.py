@@ -176,7 +176,7 @@ class ConvexSubproblem:
             step[rows[row]] = step[rows[row]] + cp.multiply(gain[1:], u[1:, col])
         constraints = [x[row][0] == first[row] for row in rows]
         constraints += [x[row][1:] == step[row] for row in rows]
-        speed = x[rows[model.speed]]
+        speed = x[rows[model.indices.speed]]
         if model.standstill:
             constraints.append(speed >= 0)
         # the friction ellipse |(u_x / alpha, u_y / beta)| <= 1 as a cone with a constant bound
@@ -187,7 +187,8 @@ class ConvexSubproblem:
             u[:, 0] >= p["a_min"],
             u[:, 0] <= p["a_max"],
         ]
-        X, Y, sigma = x[rows[model.x]], x[rows[model.y]], x[rows[model.s]]
+        index = model.indices
+        X, Y, sigma = x[rows[index.x]], x[rows[index.y]], x[rows[index.s]]
         for j in range(slots):
             plane = p["g0"][:, j] + cp.multiply(p["gx"][:, j], X) + cp.multiply(p["gy"][:, j], Y)
             constraints.append(o >= plane)

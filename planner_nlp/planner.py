@@ -26,18 +26,16 @@ from nearlimit.corridor import ROAD_MARGIN, corridor_inset
 from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
 from nearlimit.horizon import HorizonConfig, stage_speed_bounds
-from nearlimit.models import DIU, KB, KBU
+from nearlimit.models import DIU, KB, KBU, MODEL_INDICES, model_state
 from nearlimit.planning import Plan, PlanRequest
 from planner_nlp.compiled import compiled
 from planner_nlp.problem import (
     ENVELOPE_MODELS,
-    MODEL_INDICES,
     RESIDUALS,
     ROAD_ROWS,
     SLACKS,
     Model,
     build_problem,
-    initial_state,
     make_layout,
     pack_parameters,
     stage_data,
@@ -346,7 +344,7 @@ class NlpPlanner:
         if not np.all(np.isfinite(request.state)):
             return self._fail(request, "invalid request", "state is not finite", start)
         settings, layout = self.settings, self.layout
-        x0 = initial_state(request, self.model)
+        x0 = model_state(request.state, self.model)
         shifted = self._shifted_guess(request)
         zero_controls = np.zeros((layout.steps, layout.nu))
         guess_w = shifted["x0"] if shifted else layout.join_w(zero_controls, 0 * zero_controls)

@@ -49,16 +49,13 @@ from nearlimit.cost import MpcWeights
 from nearlimit.envelope import POLYGON_ROWS, AccelerationEnvelope
 from nearlimit.models import (
     DIU,
-    KB,
-    KBU,
-    PM,
-    PMU,
+    MODEL_INDICES,
     double_integrator,
     kinematic_bicycle,
+    model_state,
     point_mass,
-    point_mass_state,
 )
-from nearlimit.planning import DI, PlanRequest
+from nearlimit.planning import PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from numerics.symbolic import casadi_numpy
 
@@ -70,25 +67,6 @@ SLACKS = ("O_tol", "R_tol")  # obstacle slack (eq. 14d), road-corridor slack (ou
 ROAD_ROWS = 2  # corridor half-planes per stage (nearlimit.corridor)
 ENVELOPE_SIZE = 2 + 3 * POLYGON_ROWS  # alpha, beta, A (POLYGON_ROWS x 2), b (POLYGON_ROWS)
 RESIDUALS = ("speed", "x", "y", "obstacle", "road", "control")  # cost terms, in residual order
-
-
-@dataclass(frozen=True)
-class ModelIndices:
-    """Where a model keeps what every plan reports: state rows and the longitudinal control."""
-
-    x: int
-    y: int
-    heading: int  # the body's heading (bicycle, eq. 7) or the course (point mass)
-    speed: int  # the longitudinal (eq. 7) or the whole speed
-    s: int
-    accel: int  # control row of the longitudinal acceleration
-
-
-MODEL_INDICES: dict[str, ModelIndices] = {
-    "double-integrator": ModelIndices(DI.X, DI.Y, DI.PSI, DI.VX, DI.S, DIU.UX),
-    "kinematic-bicycle": ModelIndices(KB.X, KB.Y, KB.PSI, KB.V, KB.S, KBU.A),
-    "point-mass": ModelIndices(PM.X, PM.Y, PM.COURSE, PM.V, PM.S, PMU.TANGENTIAL),
-}
 
 
 @dataclass(frozen=True)
@@ -321,16 +299,6 @@ class StageData:
     dropped: int  # obstacles beyond the slots, left out
 
 
-def initial_state(request: PlanRequest, model: Model) -> np.ndarray:
-    """x(t0) (eq. 11c) in the model's layout, with s = 0."""
-    x = request.state
-    if model == "double-integrator":
-        return np.concatenate([x, [0.0]])
-    if model == "point-mass":
-        return point_mass_state(x)
-    return np.array([x[DI.X], x[DI.Y], x[DI.PSI], np.hypot(x[DI.VX], x[DI.VY]), 0.0])
-
-
 def stage_data(
     request: PlanRequest,
     layout: Layout,
@@ -366,7 +334,7 @@ def stage_data(
     stage_xy = None if positions is None else np.asarray(positions)[1:]
     normals, lower, upper = road_corridor(request, stage_sigma, road_inset, stage_xy)
     return StageData(
-        x0=initial_state(request, model),
+        x0=model_state(request.state, model),
         v_max=np.full(layout.steps, request.v_max) if v_max is None else np.asarray(v_max),
         envelope=env_vec,
         polygon_rows=len(env.polygon_b),

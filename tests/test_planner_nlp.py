@@ -13,7 +13,7 @@ from nearlimit.cost import MpcWeights
 from nearlimit.data_files import CACHE_ENV
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
-from nearlimit.models import double_integrator, kinematic_bicycle, point_mass
+from nearlimit.models import MODEL_INDICES, double_integrator, kinematic_bicycle, point_mass
 from nearlimit.obstacles import CircleObstacle, footprint_clearance, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from nearlimit.plan_acceleration import planned_acceleration
@@ -22,7 +22,6 @@ from planner_nlp import NlpPlanner, NlpSettings
 from planner_nlp.compiled import compiled
 from planner_nlp.planner import MODEL_TAGS
 from planner_nlp.problem import (
-    MODEL_INDICES,
     build_problem,
     make_layout,
     pack_parameters,
