@@ -117,6 +117,28 @@ def test_every_plan_satisfies_dynamics_and_envelope(
         _check_plan(plan, request, planner.model, tol)
 
 
+def _curve_request(radius, left, share, speed_share):
+    """A request entering (``share`` of 40 m into) an arc of ``radius`` m after a 60 m
+    straight, at ``speed_share`` of its lateral limit sqrt(beta R), with the car's own yaw
+    rate v / R."""
+    path = ReferencePath.from_segments([Straight(60.0), Arc(radius, 2.5 if left else -2.5)])
+    s = 60.0 + share * 40.0
+    speed = speed_share * np.sqrt(ENV.beta * radius)
+    yaw_rate = (1 if left else -1) * speed / radius
+    xy = path.position(s)
+    state = [xy[0], xy[1], float(path.heading_at(s)), speed, 0.0, yaw_rate]
+    return prepare_request(state, path, ENV, 1.0, s_hint=s)
+
+
+def _planned_reach_share(planner, request):
+    """The largest acceleration of ``planner``'s plan's positions (second differences over
+    the steps, as the plant meets them) over the envelope's reach."""
+    planner.reset()
+    plan = planner.plan(request)
+    assert plan.success, plan.message
+    return planned_acceleration(plan).max() / max(ENV.alpha, ENV.beta)
+
+
 @settings(max_examples=12)
 @given(
     radius=st.floats(20.0, 150.0),
@@ -124,38 +146,21 @@ def test_every_plan_satisfies_dynamics_and_envelope(
     share=st.floats(0.3, 1.0),
     speed_share=st.floats(0.6, 1.1),
 )
-def test_point_mass_plans_move_within_the_envelope_where_eq7_does_not(
-    planners, radius, left, share, speed_share
-):
-    """Entering and driving a curve with the car's own yaw rate v / R: the point mass's
-    positions accelerate (second differences over the steps, as the plant meets them) by no
-    more than the envelope's reach, 1 % for the Euler steps' chords; eq. (7)'s body turns at
-    its v_psi on top of u and asks for more (docs/design.md, pitfall 29), here at least
-    once in the examples."""
-    path = ReferencePath.from_segments([Straight(60.0), Arc(radius, 2.5 if left else -2.5)])
-    s = 60.0 + share * 40.0
-    speed = speed_share * np.sqrt(ENV.beta * radius)
-    yaw_rate = (1 if left else -1) * speed / radius
-    xy = path.position(s)
-    state = [xy[0], xy[1], float(path.heading_at(s)), speed, 0.0, yaw_rate]
-    request = prepare_request(state, path, ENV, 1.0, s_hint=s)
-    reach = max(ENV.alpha, ENV.beta)
-    planner = planners["point-mass"]
-    planner.reset()
-    plan = planner.plan(request)
-    assert plan.success, plan.message
-    assert planned_acceleration(plan).max() <= 1.01 * reach
-    paper = planners["realtime"]
-    paper.reset()
-    _EQ7_EXCESS.append(planned_acceleration(paper.plan(request)).max() / reach)
+def test_point_mass_plans_move_within_the_envelope(planners, radius, left, share, speed_share):
+    """Entering and driving a curve: the point mass's positions accelerate by no more than the
+    envelope's reach, 1 % for the Euler steps' chords."""
+    request = _curve_request(radius, left, share, speed_share)
+    assert _planned_reach_share(planners["point-mass"], request) <= 1.01
 
 
-_EQ7_EXCESS: list[float] = []
-
-
-def test_eq7_plans_ask_for_more_than_the_envelope_in_those_curves():
-    """The power of the test above: eq. (7) exceeds the reach there by more than 10 %."""
-    assert _EQ7_EXCESS and max(_EQ7_EXCESS) > 1.1
+@pytest.mark.parametrize("radius", [20.0, 80.0, 150.0])
+def test_eq7_plans_ask_for_more_than_the_envelope_where_the_point_mass_does_not(planners, radius):
+    """The power of the test above: halfway into the curve at 0.9 of its lateral limit,
+    eq. (7)'s body turns at its v_psi on top of u and its plan asks for more than 1.1 times
+    the envelope's reach (docs/design.md, pitfall 29); the point mass's does not."""
+    request = _curve_request(radius, True, 0.5, 0.9)
+    assert _planned_reach_share(planners["realtime"], request) > 1.1
+    assert _planned_reach_share(planners["point-mass"], request) <= 1.01
 
 
 def test_obstacle_slack_is_zero_when_the_obstacle_is_well_aside(planners):
