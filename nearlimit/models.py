@@ -129,6 +129,10 @@ MODEL_INDICES: dict[str, ModelIndices] = {
 }
 
 
+STANDSTILL_MODELS = frozenset({"point-mass"})  # models whose planners keep v_{k+1} >= 0: the
+# point mass's speed is signed (s_dot = v), and braking past a stop would plan it backwards
+
+
 def model_state(state: np.ndarray, model: str) -> np.ndarray:
     """x(t0) (eq. 11c) in ``model``'s layout, with s = 0, from a request's state (6,) [X, Y,
     psi, v_x, v_y, v_psi] (:class:`~nearlimit.planning.DI`): eq. (7)'s as it is; the bicycle's

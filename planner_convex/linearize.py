@@ -24,6 +24,7 @@ from nearlimit.models import (
     MODEL_INDICES,
     PM,
     PMU,
+    STANDSTILL_MODELS,
     TURNING_SPEED_FLOOR,
     ModelIndices,
     double_integrator,
@@ -53,14 +54,13 @@ POINT_MASS_CONTROL_ENTRIES = ((PM.V, PMU.TANGENTIAL), (PM.COURSE, PMU.NORMAL))
 class ConvexModel:
     """A planning model as the SCP's subproblem sees it: its state rows and where its Euler
     step's Jacobians can be nonzero (``indices``: where it keeps the position, the arc length,
-    the speed and the heading). ``standstill``: the speed is signed (s_dot = v), so the
-    subproblem keeps v >= 0 (braking past a stop would plan backwards)."""
+    the speed and the heading; ``standstill``: whether the subproblem keeps v >= 0,
+    :data:`nearlimit.models.STANDSTILL_MODELS`)."""
 
     name: str  # the Plan's model, a key of nearlimit.models.MODEL_INDICES
     states: type[IntEnum]
     state_entries: tuple[tuple[int, int], ...]
     control_entries: tuple[tuple[int, int], ...]
-    standstill: bool
 
     @property
     def nx(self) -> int:
@@ -70,13 +70,15 @@ class ConvexModel:
     def indices(self) -> ModelIndices:
         return MODEL_INDICES[self.name]
 
+    @property
+    def standstill(self) -> bool:
+        return self.name in STANDSTILL_MODELS
+
 
 DOUBLE_INTEGRATOR = ConvexModel(
-    "double-integrator", DI, STATE_JACOBIAN_ENTRIES, CONTROL_JACOBIAN_ENTRIES, standstill=False
+    "double-integrator", DI, STATE_JACOBIAN_ENTRIES, CONTROL_JACOBIAN_ENTRIES
 )
-POINT_MASS = ConvexModel(
-    "point-mass", PM, POINT_MASS_STATE_ENTRIES, POINT_MASS_CONTROL_ENTRIES, standstill=True
-)
+POINT_MASS = ConvexModel("point-mass", PM, POINT_MASS_STATE_ENTRIES, POINT_MASS_CONTROL_ENTRIES)
 CONVEX_MODELS = {model.name: model for model in (DOUBLE_INTEGRATOR, POINT_MASS)}
 
 

@@ -50,6 +50,7 @@ from nearlimit.envelope import POLYGON_ROWS, AccelerationEnvelope
 from nearlimit.models import (
     DIU,
     MODEL_INDICES,
+    STANDSTILL_MODELS,
     double_integrator,
     kinematic_bicycle,
     model_state,
@@ -61,8 +62,6 @@ from numerics.symbolic import casadi_numpy
 
 Model = Literal["double-integrator", "kinematic-bicycle", "point-mass"]
 ENVELOPE_MODELS = ("double-integrator", "point-mass")  # models whose controls the envelope bounds
-STANDSTILL_ROWS = {"point-mass": 1}  # -v_{k+1} <= 0 after the envelope's rows: the point mass's
-# speed is signed (s_dot = v), and braking past a stop would plan it backwards
 SLACKS = ("O_tol", "R_tol")  # obstacle slack (eq. 14d), road-corridor slack (ours)
 ROAD_ROWS = 2  # corridor half-planes per stage (nearlimit.corridor)
 ENVELOPE_SIZE = 2 + 3 * POLYGON_ROWS  # alpha, beta, A (POLYGON_ROWS x 2), b (POLYGON_ROWS)
@@ -106,7 +105,7 @@ def make_layout(model: Model, steps: int, pieces: int, order: int, slots: int) -
     2 + POLYGON_ROWS for the point mass (and its standstill row), 5, 2 and 0 for the bicycle."""
     nx = 7 if model == "double-integrator" else 5
     n_env = 1 + POLYGON_ROWS if model in ENVELOPE_MODELS else 0
-    n_env += STANDSTILL_ROWS.get(model, 0)
+    n_env += model in STANDSTILL_MODELS  # its row -v_{k+1} <= 0 after the envelope's
     nu = 2
     return Layout(steps, nx, nu, pieces, order, slots, n_env)
 
@@ -188,7 +187,7 @@ def stage_terms(
         g_env = ca.SX(0, 1)
     index = MODEL_INDICES[model]
     px, py, psig, pv = x_next[index.x], x_next[index.y], x_next[index.s], x_next[index.speed]
-    if STANDSTILL_ROWS.get(model):
+    if model in STANDSTILL_MODELS:
         g_env = ca.vertcat(g_env, -pv)
     ref_x, ref_y = reference(psig)
     o_tol, r_tol = slacks[0], slacks[1]
