@@ -49,10 +49,10 @@ Mode = Literal["realtime", "converged"]
 REALTIME_ITERATIONS = {"double-integrator": 5, "kinematic-bicycle": 6, "point-mass": 5}  # the
 # paper's section V; the point mass as its double integrator
 MODEL_TAGS = {"double-integrator": "di", "kinematic-bicycle": "kb", "point-mass": "pm"}
-PLANNER_NAMES = {
+PLANNER_NAMES = {  # the default name is "{stem}-{mode}"
     "double-integrator": "nlp",
     "kinematic-bicycle": "kinematic",
-    "point-mass": "nlp-pm",
+    "point-mass": "nlp-point-mass",
 }
 QP_REGULARIZATION = 1e-6  # the real-time SQP's diagonal Hessian term (planner_nlp.sqp)
 _QP_OPTIONS = {
