@@ -92,8 +92,9 @@ def stage_parabolas(
         return coefficients, mask
     centres = stage_centres(request, slots)
     mask = obstacle_mask(request, sigma, slots, window, centres)
-    heading = np.arctan2(request.ref_y(sigma[1:], 1), request.ref_x(sigma[1:], 1))
+    midway = 0.5 * (sigma[1:, None] + stage_obstacle_sigma(request, slots, centres))
     for j, o in enumerate(obstacles):
+        heading = np.arctan2(request.ref_y(midway[:, j], 1), request.ref_x(midway[:, j], 1))
         for k in range(steps):
             centre = o.centre if centres[j] is None else centres[j][k]
             coefficients[k, j] = moved(o, centre, heading[k]).coefficients
