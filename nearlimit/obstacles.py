@@ -141,6 +141,22 @@ class Parabola:
     vertex_offset: float  # m, eta_v
     width_coefficient: float  # 1/m, a
     half_length: float = 0.0  # m, L_x: half length of the grown shape along the axis
+    exit_width_coefficient: float | None = None  # 1/m, the width past the obstacle when the
+    # approach was opened wider (:func:`widened`); None: the same as ``width_coefficient``
+
+    def exit_side(self) -> Parabola:
+        """The parabola a stage past the obstacle sees: the width it had before it was opened
+        for the approach (a swerve back is not needed to pass; :mod:`nearlimit.swerve`)."""
+        if self.exit_width_coefficient is None:
+            return self
+        return _parabola(
+            self.centre,
+            self.axis_heading,
+            self.side,
+            self.vertex_offset,
+            self.exit_width_coefficient,
+            self.half_length,
+        )
 
     def __call__(self, x, y):
         """p(X, Y); works on floats, numpy arrays and CasADi symbols (plain arithmetic)."""
@@ -204,6 +220,7 @@ def _parabola(
     eta_v: float,
     a: float,
     half_length: float = 0.0,
+    exit_a: float | None = None,
 ) -> Parabola:
     ox, oy = centre
     tx, ty = np.cos(axis_heading), np.sin(axis_heading)
@@ -216,12 +233,14 @@ def _parabola(
     c1 = lin_x - 2 * q_xx * ox - q_xy * oy
     c2 = lin_y - 2 * q_yy * oy - q_xy * ox
     coefficients = tuple(float(v) for v in (c0, c1, c2, q_xx, q_xy, q_yy))
-    return Parabola(coefficients, centre, axis_heading, side, eta_v, a, half_length)
+    return Parabola(coefficients, centre, axis_heading, side, eta_v, a, half_length, exit_a)
 
 
 def widened(parabola: Parabola, width_coefficient: float) -> Parabola:
     """The same parabola, no narrower than ``width_coefficient`` (1/m): a smaller ``a``
-    opens it wider, so it still holds the grown shape (module docstring)."""
+    opens it wider, so it still holds the grown shape (module docstring). It keeps its
+    width before the opening as its :attr:`~Parabola.exit_width_coefficient`."""
+    exit_a = parabola.exit_width_coefficient
     return _parabola(
         parabola.centre,
         parabola.axis_heading,
@@ -229,6 +248,7 @@ def widened(parabola: Parabola, width_coefficient: float) -> Parabola:
         parabola.vertex_offset,
         min(parabola.width_coefficient, float(width_coefficient)),
         parabola.half_length,
+        parabola.width_coefficient if exit_a is None else exit_a,
     )
 
 
@@ -290,6 +310,7 @@ def moved(parabola: Parabola, centre, axis_heading: float, side: int | None = No
         parabola.vertex_offset,
         parabola.width_coefficient,
         parabola.half_length,
+        parabola.exit_width_coefficient,
     )
 
 

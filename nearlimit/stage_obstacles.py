@@ -92,10 +92,13 @@ def stage_parabolas(
         return coefficients, mask
     centres = stage_centres(request, slots)
     mask = obstacle_mask(request, sigma, slots, window, centres)
-    midway = 0.5 * (sigma[1:, None] + stage_obstacle_sigma(request, slots, centres))
+    obstacle_sigma = stage_obstacle_sigma(request, slots, centres)
+    midway = 0.5 * (sigma[1:, None] + obstacle_sigma)
+    past = sigma[1:, None] > obstacle_sigma
     for j, o in enumerate(obstacles):
         heading = np.arctan2(request.ref_y(midway[:, j], 1), request.ref_x(midway[:, j], 1))
         for k in range(steps):
             centre = o.centre if centres[j] is None else centres[j][k]
-            coefficients[k, j] = moved(o, centre, heading[k]).coefficients
+            shape = o.exit_side() if past[k, j] else o
+            coefficients[k, j] = moved(shape, centre, heading[k]).coefficients
     return coefficients, mask
