@@ -5,7 +5,13 @@ inside of the curve and the straight that leads into it, so applied to every sta
 blocks the road far from the obstacle (measured on paper-obstacles: every planner left
 the road 40 m before the first half circle). Each stage sees only the obstacles within
 ``window`` m of its predicted position along the path, with the parabola's axis turned to
-the reference's tangent there (the paper's "a different parabola for each time step").
+the reference's tangent midway between the stage and the obstacle (the paper's "a different
+parabola for each time step"): on an arc that is the chord's direction, so the path at the
+stage sits across the axis where the obstacle's own path point does, as on a straight. (The
+stage's own tangent, used before, turned the parabola of an obstacle 10 m ahead in a curve
+over the car's own position: a car stopped in front of it stayed stopped, docs/design.md
+pitfall 30.) A stage predicted past the obstacle sees its parabola at the width it had
+before it was opened for the approach (:meth:`nearlimit.obstacles.Parabola.exit_side`).
 A moving obstacle is seen at each stage where it is predicted to be at that stage's time
 (:meth:`nearlimit.obstacles.CircleObstacle.centre_at`).
 """
