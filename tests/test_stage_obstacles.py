@@ -15,9 +15,10 @@ ENV = identified_envelope()
 LEAD_IN = 30.0  # m of straight before the arc
 
 
-def _standing_request(path, s_car, obstacles, speed=0.0, config=HorizonConfig()):
+def _standing_request(path, s_car, obstacles, speed=0.0, config=None):
     xy = path.position(s_car)
     state = [xy[0], xy[1], float(path.heading_at(s_car)), speed, 0.0, 0.0]
+    config = config or HorizonConfig()
     return prepare_request(state, path, ENV, 1.0, obstacles, s_hint=s_car, config=config)
 
 
