@@ -129,8 +129,9 @@ MODEL_INDICES: dict[str, ModelIndices] = {
 }
 
 
-STANDSTILL_MODELS = frozenset({"point-mass"})  # models whose planners keep v_{k+1} >= 0: the
-# point mass's speed is signed (s_dot = v), and braking past a stop would plan it backwards
+STANDSTILL_MODELS = frozenset({"point-mass", "kinematic-bicycle"})  # models whose planners
+# keep v_{k+1} >= 0: their speed is signed (s_dot = v), and braking past a stop would plan
+# them backwards
 
 
 def model_state(state: np.ndarray, model: str) -> np.ndarray:
@@ -169,3 +170,16 @@ def kinematic_bicycle(state, control, cg_to_front: float, cg_to_rear: float):
         control[KBU.A],
         v,
     )
+
+
+def bicycle_acceleration(state, control, cg_to_front: float, cg_to_rear: float):
+    """The kinematic bicycle's acceleration (a_t, a_n) at ``state``, m/s^2 (beyond the paper).
+
+    state: (5,) (:class:`KB`), control: (2,) (:class:`KBU`). Along the velocity it is a; across
+    it, the speed times the course rate: the course psi + beta_s turns at psi_dot =
+    v sin(beta_s) / l_r while delta holds (beta_s = atan(l_r tan(delta) / (l_f + l_r))), so
+    a_n = v^2 sin(beta_s) / l_r. Returns (2,), the envelope's (u_x, u_y) order.
+    """
+    speed = state[KB.V]
+    slip_angle = np.arctan(bicycle_slip(control[KBU.DELTA], cg_to_front, cg_to_rear))
+    return vertcat(control[KBU.A], speed * speed * np.sin(slip_angle) / cg_to_rear)

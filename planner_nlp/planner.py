@@ -30,7 +30,6 @@ from nearlimit.models import DIU, KB, KBU, MODEL_INDICES, model_state
 from nearlimit.planning import Plan, PlanRequest
 from planner_nlp.compiled import compiled
 from planner_nlp.problem import (
-    ENVELOPE_MODELS,
     RESIDUALS,
     ROAD_ROWS,
     SLACKS,
@@ -98,6 +97,17 @@ class NlpSettings:
     road_margin: float = ROAD_MARGIN  # m, the CoG corridor keeps this beyond the car's half width
     fallback_deceleration: float = 6.0  # m/s^2, braking plan when nothing else is left
     weights: MpcWeights = field(default_factory=MpcWeights)
+
+
+def _within_envelope(env, u: np.ndarray) -> np.ndarray:
+    """Accelerations (K, 2) [u_x, u_y] m/s^2, each scaled toward zero until it is inside the
+    ellipse and the polygon (the origin is inside both)."""
+    ellipse = (u[:, 0] / env.alpha) ** 2 + (u[:, 1] / env.beta) ** 2
+    u = u / np.sqrt(np.maximum(ellipse, 1.0))[:, None]
+    load = u @ env.polygon_matrix.T
+    rhs = np.broadcast_to(env.polygon_rhs, load.shape)
+    ratio = np.divide(rhs, load, out=np.ones_like(load), where=load > rhs)
+    return u * np.min(ratio, axis=1)[:, None]
 
 
 def _interp_rows(rows: np.ndarray, shift: float) -> np.ndarray:
@@ -200,8 +210,7 @@ class NlpPlanner:
         for name, rows in layout.g_blocks:
             if name == "envelope":
                 lower.append(np.full(rows * layout.steps, -np.inf))
-                # the ellipse's row (<= 1), then the polygon's and the point mass's standstill
-                # row (<= 0); none for the bicycle
+                # the ellipse's row (<= 1), then the polygon's and the standstill row (<= 0)
                 upper.append(np.tile(np.where(np.arange(rows) == 0, 1.0, 0.0), layout.steps))
             else:
                 lower.append(np.zeros(rows * layout.steps))
@@ -217,10 +226,8 @@ class NlpPlanner:
         u_lo = np.full((layout.steps, layout.nu), -np.inf)
         u_hi = np.full((layout.steps, layout.nu), np.inf)
         a_min, a_max = request.a_min, request.a_max
-        if self.model in ENVELOPE_MODELS:
-            u_lo[:, DIU.UX], u_hi[:, DIU.UX] = a_min, a_max  # the point mass's a_t: the same row
-        else:
-            u_lo[:, KBU.A], u_hi[:, KBU.A] = a_min, a_max
+        u_lo[:, DIU.UX], u_hi[:, DIU.UX] = a_min, a_max  # the point mass's a_t, the bicycle's a
+        if self.model == "kinematic-bicycle":
             steer = np.full(layout.steps, self.settings.car.max_steer)
             if self.settings.lateral_steer_bound and speeds is not None:
                 wheelbase = self.settings.car.wheelbase
@@ -500,22 +507,34 @@ class NlpPlanner:
         env = request.envelope
         # np.minimum / np.maximum rather than np.clip: the same values, a fraction of the
         # overhead on these 15-element arrays.
-        if self.model in ENVELOPE_MODELS:
-            u = controls
-            u[:, DIU.UX] = np.minimum(np.maximum(u[:, DIU.UX], request.a_min), request.a_max)
-            ellipse = (u[:, DIU.UX] / env.alpha) ** 2 + (u[:, DIU.UY] / env.beta) ** 2
-            u /= np.sqrt(np.maximum(ellipse, 1.0))[:, None]
-            load = u @ env.polygon_matrix.T
-            rhs = np.broadcast_to(env.polygon_rhs, load.shape)
-            ratio = np.divide(rhs, load, out=np.ones_like(load), where=load > rhs)
-            u *= np.min(ratio, axis=1)[:, None]
-        else:
+        u = controls
+        u[:, DIU.UX] = np.minimum(np.maximum(u[:, DIU.UX], request.a_min), request.a_max)
+        if self.model == "kinematic-bicycle":
             steer = self.settings.car.max_steer
-            controls[:, KBU.A] = np.minimum(
-                np.maximum(controls[:, KBU.A], request.a_min), request.a_max
-            )
-            controls[:, KBU.DELTA] = np.minimum(np.maximum(controls[:, KBU.DELTA], -steer), steer)
+            u[:, KBU.DELTA] = np.minimum(np.maximum(u[:, KBU.DELTA], -steer), steer)
+            u[:, KBU.A] = _within_envelope(env, np.column_stack([u[:, KBU.A], 0 * u[:, 0]]))[:, 0]
+            u[:, KBU.DELTA] = self._steering_within(request, x0, u)
+        else:
+            u[:] = _within_envelope(env, u)
         return self.layout.join_w(controls, self._slacks_for(x0, controls, parameters))
+
+    def _steering_within(self, request: PlanRequest, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """(K,) rad: the bicycle's steering angles of ``u`` (K, 2), each capped where its
+        normal acceleration (:func:`nearlimit.models.bicycle_acceleration`, at the stage's
+        first speed) would leave the envelope with the stage's a."""
+        env, car = request.envelope, self.settings.car
+        accel, steering = u[:, KBU.A], u[:, KBU.DELTA]
+        speeds = x0[KB.V] + request.step * np.concatenate([[0.0], np.cumsum(accel)])
+        speed = np.abs(speeds[:-1])
+        sign = np.where(steering < 0.0, -1.0, 1.0)
+        room = env.beta * np.sqrt(np.maximum(1.0 - (accel / env.alpha) ** 2, 0.0))
+        across = env.polygon_matrix[None, :, 1] * sign[:, None]
+        left = env.polygon_rhs[None, :] - env.polygon_matrix[None, :, 0] * accel[:, None]
+        rows = np.divide(left, across, out=np.full_like(left, np.inf), where=across > 0)
+        room = np.maximum(np.minimum(room, rows.min(axis=1)), 0.0)
+        sin_slip = np.minimum(room * car.cg_to_rear / np.maximum(speed, 1e-3) ** 2, 1.0)
+        cap = np.arctan(np.tan(np.arcsin(sin_slip)) * car.wheelbase / car.cg_to_rear)
+        return sign * np.minimum(np.abs(steering), cap)
 
     def _violation(self, w: np.ndarray, g: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> float:
         """The largest violation of the constraints g at w and of the bounds on w."""

@@ -49,8 +49,11 @@ from nearlimit.cost import MpcWeights
 from nearlimit.envelope import POLYGON_ROWS, AccelerationEnvelope
 from nearlimit.models import (
     DIU,
+    KB,
+    KBU,
     MODEL_INDICES,
     STANDSTILL_MODELS,
+    bicycle_acceleration,
     double_integrator,
     kinematic_bicycle,
     model_state,
@@ -61,7 +64,6 @@ from nearlimit.stage_obstacles import stage_parabolas
 from numerics.symbolic import casadi_numpy
 
 Model = Literal["double-integrator", "kinematic-bicycle", "point-mass"]
-ENVELOPE_MODELS = ("double-integrator", "point-mass")  # models whose controls the envelope bounds
 SLACKS = ("O_tol", "R_tol")  # obstacle slack (eq. 14d), road-corridor slack (ours)
 ROAD_ROWS = 2  # corridor half-planes per stage (nearlimit.corridor)
 ENVELOPE_SIZE = 2 + 3 * POLYGON_ROWS  # alpha, beta, A (POLYGON_ROWS x 2), b (POLYGON_ROWS)
@@ -102,12 +104,23 @@ class Layout:
 def make_layout(model: Model, steps: int, pieces: int, order: int, slots: int) -> Layout:
     """The layout of ``model``'s problem: 7 states, 2 controls and 1 + POLYGON_ROWS envelope
     rows (the ellipse, the padded polygon) per stage for the double integrator, 5, 2 and
-    2 + POLYGON_ROWS for the point mass (and its standstill row), 5, 2 and 0 for the bicycle."""
+    2 + POLYGON_ROWS (and the standstill row) for the point mass and the bicycle."""
     nx = 7 if model == "double-integrator" else 5
-    n_env = 1 + POLYGON_ROWS if model in ENVELOPE_MODELS else 0
-    n_env += model in STANDSTILL_MODELS  # its row -v_{k+1} <= 0 after the envelope's
+    n_env = 1 + POLYGON_ROWS + (model in STANDSTILL_MODELS)  # -v_{k+1} <= 0 after the envelope
     nu = 2
     return Layout(steps, nx, nu, pieces, order, slots, n_env)
+
+
+def envelope_accelerations(model: Model, x_next, control, step, cg_to_front, cg_to_rear):
+    """(u_x, u_y), m/s^2: what the envelope bounds in stage k (symbols). The controls for the
+    double integrator and the point mass; the bicycle's acceleration
+    (:func:`nearlimit.models.bicycle_acceleration`) at its speed v_k = v_{k+1} - h a_k, the
+    one its Euler step turns at (eq. 11b; from ``x_next`` and h = ``step`` s)."""
+    if model != "kinematic-bicycle":
+        return control[DIU.UX], control[DIU.UY]
+    start = ca.vertcat(*(x_next[i] for i in range(KB.V)), x_next[KB.V] - step * control[KBU.A])
+    along, across = ca.vertsplit(bicycle_acceleration(start, control, cg_to_front, cg_to_rear))
+    return along, across
 
 
 def next_state(model: Model, state, control, step, gamma, cg_to_front, cg_to_rear):
@@ -159,6 +172,7 @@ def stage_terms(
     road,
     root_weights,
     slots: int,
+    accelerations,
 ):
     """One stage's cost residuals and constraints, eqs. (13), (11d)-(11g), (14d) and the road
     corridor, on CasADi symbols.
@@ -169,22 +183,20 @@ def stage_terms(
     sigma -> (p_X(sigma), p_Y(sigma)) in m; obstacles: (slots * 6,) parabola coefficients;
     mask: (slots,), 1 where the stage sees the slot's obstacle; road: (4,) [normal (2),
     lower, upper] of the corridor (m); root_weights: the square roots of the weights by residual
-    name (numbers or symbols). Returns ({name in ``RESIDUALS``: residual rows}, g_env
+    name (numbers or symbols); accelerations: (u_x, u_y) the envelope bounds
+    (:func:`envelope_accelerations`). Returns ({name in ``RESIDUALS``: residual rows}, g_env
     (n_env,): the ellipse (<= 1), the polygon (<= 0) and for the point mass -v_{k+1} (<= 0),
     g_obs (slots,), g_road (2,)); the cost is the sum of the squared residuals.
     """
-    if model in ENVELOPE_MODELS:
-        alpha, beta = env[0], env[1]
-        rows = POLYGON_ROWS
-        A = ca.reshape(env[2 : 2 + 2 * rows], rows, 2)
-        b = env[2 + 2 * rows : 2 + 3 * rows]
-        ux, uy = control[DIU.UX], control[DIU.UY]  # the point mass's (a_t, a_n): PMU's order
-        g_env = ca.vertcat(
-            (ux / alpha) ** 2 + (uy / beta) ** 2,
-            *(A[k, 0] * ux + A[k, 1] * uy - b[k] for k in range(rows)),
-        )
-    else:
-        g_env = ca.SX(0, 1)
+    alpha, beta = env[0], env[1]
+    rows = POLYGON_ROWS
+    A = ca.reshape(env[2 : 2 + 2 * rows], rows, 2)
+    b = env[2 + 2 * rows : 2 + 3 * rows]
+    ux, uy = accelerations  # the point mass's and the bicycle's (a_t, a_n): PMU's order
+    g_env = ca.vertcat(
+        (ux / alpha) ** 2 + (uy / beta) ** 2,
+        *(A[k, 0] * ux + A[k, 1] * uy - b[k] for k in range(rows)),
+    )
     index = MODEL_INDICES[model]
     px, py, psig, pv = x_next[index.x], x_next[index.y], x_next[index.s], x_next[index.speed]
     if model in STANDSTILL_MODELS:
@@ -269,6 +281,9 @@ def build_problem(
             p_road[4 * k : 4 * (k + 1)],
             root_weights,
             slots,
+            envelope_accelerations(
+                model, states[k + 1], U[k, :].T, step, car.cg_to_front, car.cg_to_rear
+            ),
         )
         for name, rows in stage_residuals.items():
             residuals[name].extend(rows)
@@ -317,8 +332,7 @@ def stage_data(
 
     ``sigma`` (K+1,) is the predicted arc length of each state (warm start or first guess):
     with it, stage k sees obstacle j only within ``window`` m of it (:func:`obstacle_mask`)
-    and gets its parabola turned to the reference's tangent at sigma_{k+1}
-    (:func:`nearlimit.obstacles.moved`). Without it every stage sees every obstacle as given.
+    and gets its parabola turned as :func:`nearlimit.stage_obstacles.stage_parabolas` says. Without it every stage sees every obstacle as given.
     """
     if request.ref_x.pieces != layout.pieces or request.ref_x.order != layout.order:
         raise ValueError(

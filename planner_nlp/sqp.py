@@ -112,8 +112,7 @@ class QpPattern:
         variables = [np.arange(steps * nu)]
         if any(self.seen_slots):
             variables.append(slack)
-        # The corridor stays when nothing else would (the bicycle has no envelope rows, and
-        # CasADi's qpOASES wants at least one row).
+        # The corridor stays when nothing else would (CasADi's qpOASES wants at least one row).
         road = self.road or not (layout.n_env or any(self.seen_slots))
         if road:
             variables.append(slack + 1)

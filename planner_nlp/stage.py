@@ -47,6 +47,7 @@ from planner_nlp.problem import (
     Layout,
     Model,
     StageData,
+    envelope_accelerations,
     next_state,
     polynomial_eval,
     stage_terms,
@@ -211,6 +212,9 @@ def _stage_functions(model: Model, layout: Layout, c: ca.SX) -> tuple[ca.Functio
         part["road"],
         roots,
         layout.slots,
+        envelope_accelerations(
+            model, x_next, u, const["step"], const["cg_to_front"], const["cg_to_rear"]
+        ),
     )
     residual = ca.vertcat(*(row for name in RESIDUALS for row in residuals[name]))
     stage = ca.Function(

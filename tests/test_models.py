@@ -10,6 +10,7 @@ from nearlimit.models import (
     KB,
     PM,
     TURNING_SPEED_FLOOR,
+    bicycle_acceleration,
     bicycle_slip,
     double_integrator,
     kinematic_bicycle,
@@ -79,6 +80,21 @@ def test_bicycle_accelerates_along_its_heading():
     assert x[KB.V] == pytest.approx(9.0)
     assert x[KB.X] == pytest.approx(5 * 2 + 0.5 * 2 * 4)
     assert x[KB.S] == pytest.approx(x[KB.X])
+
+
+@given(speed=st.floats(2.0, 40.0), delta=st.floats(-0.5, 0.5).filter(lambda d: abs(d) > 1e-3))
+def test_bicycle_acceleration_is_that_of_the_circle_it_drives(speed, delta):
+    """Steady steering at a constant speed: the bicycle drives a circle (its positions after
+    a quarter turn give the radius R); the normal acceleration is v^2 / R, along it 0."""
+    rate = kinematic_bicycle(np.array([0, 0, 0, speed, 0]), np.array([0.0, delta]), LF, LR)[KB.PSI]
+    start, end = np.zeros(5), np.zeros(5)
+    start[KB.V] = speed
+    quarter = 0.5 * np.pi / abs(rate)
+    end = _integrate(kinematic_bicycle, start, [0.0, delta], quarter, quarter / 500, LF, LR)
+    chord = np.hypot(end[KB.X], end[KB.Y])  # a quarter of a circle: chord R sqrt(2)
+    along, across = bicycle_acceleration(start, np.array([1.5, delta]), LF, LR)
+    assert along == 1.5
+    assert across == pytest.approx(np.sign(delta) * speed**2 / (chord / np.sqrt(2)), rel=1e-6)
 
 
 @pytest.mark.parametrize(("speed", "normal"), [(10.0, 5.0), (25.0, 8.0), (2.0, -3.0)])

@@ -13,7 +13,7 @@ from nearlimit.cost import MpcWeights
 from nearlimit.data_files import CACHE_ENV
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
-from nearlimit.models import MODEL_INDICES, double_integrator, kinematic_bicycle, point_mass
+from nearlimit.models import KB, MODEL_INDICES, double_integrator, kinematic_bicycle, point_mass
 from nearlimit.obstacles import CircleObstacle, footprint_clearance, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from nearlimit.plan_acceleration import planned_acceleration
@@ -89,6 +89,12 @@ def _check_plan(plan, request, model, tol):
             controls[:, 0] <= request.a_max + tol
         )
         assert np.all(np.abs(controls[:, 1]) <= 0.6 + tol)
+        # The envelope holds the bicycle's own acceleration, read off its states: along, the
+        # speed's increments; across, the speed times the heading's rate (its Euler step).
+        along = np.diff(states[:, KB.V]) / request.step
+        across = states[:-1, KB.V] * np.diff(states[:, KB.PSI]) / request.step
+        assert env.margins(np.column_stack([along, across]), request.v0).min() >= -tol
+        assert states[1:, KB.V].min() >= -tol
 
 
 @settings(max_examples=12)
@@ -107,6 +113,7 @@ def test_every_plan_satisfies_dynamics_and_envelope(
         ("converged", 1e-6),
         ("realtime", 1e-9),
         ("bicycle", 1e-6),
+        ("bicycle-realtime", 1e-7),
         ("point-mass", 1e-9),
     ):
         planner = planners[name]
