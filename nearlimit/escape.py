@@ -6,7 +6,8 @@ lateral move that passing needs (measured on paper-obstacles at mu = 0.6: every 
 12 m before the obstacle in the 135 deg turn). :class:`StallEscape` wraps a planner: when a
 plan with obstacles in its request falls short of its own speed targets by more than
 ``shortfall`` of them on average, it plans once without the obstacles, warm-starts the planner
-from that plan, plans again with them, and keeps the cheaper of the two (costs on the same
+from that plan, plans again with them (a few times while the cost falls,
+:func:`from_obstacle_free_guess`), and keeps the cheaper of the two (costs on the same
 nonlinear problem). On the stalled request above the IPOPT costs were 765 (cold) and 518 (from
 the obstacle-free guess).
 """
@@ -23,9 +24,34 @@ from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
 logger = logging.getLogger(__name__)
 
 
+FURTHER_SOLVES = 3  # solves of the same request after the obstacle-free guess, while the
+# cost falls: the real-time iteration cap is for a warm start near the optimum, and from a
+# guess that drives through the obstacle it is not. Measured on random:23 at mu 0.7 (nlp
+# stopped 9.3 m before an obstacle in a curve): cost 153 611 after the first solve, 875 after
+# the second, 803 after the third (IPOPT: 778; standing still: 1221).
+
+
 def without_obstacles(request: PlanRequest) -> PlanRequest:
     """The same request on a clear road."""
     return replace(request, obstacles=(), obstacle_sigma=(), obstacle_circles=())
+
+
+def from_obstacle_free_guess(
+    planner: WarmStartedPlanner, request: PlanRequest, further: int = FURTHER_SOLVES
+) -> Plan:
+    """Plan ``request`` from the plan of the same request on a clear road, then solve it again
+    from each result up to ``further`` times while its cost falls; the planner is left warm
+    from the plan returned."""
+    planner.plan(without_obstacles(request))
+    best = planner.plan(request)
+    for _ in range(further):
+        kept = planner.snapshot()
+        again = planner.plan(request)
+        if not (again.success and again.cost < best.cost):
+            planner.restore(kept)
+            break
+        best = again
+    return best
 
 
 class StallEscape:
@@ -59,8 +85,7 @@ class StallEscape:
         if not self.holds_back(first, request):
             return first
         after_first = self.planner.snapshot()
-        self.planner.plan(without_obstacles(request))
-        second = self.planner.plan(request)
+        second = from_obstacle_free_guess(self.planner, request)
         if second.success and second.cost < first.cost:
             self.escapes += 1
             logger.info(

@@ -11,7 +11,8 @@ other starts are tried, each from the planner's state before the first solve:
    plan 1.4 m into the first obstacle and 0.6 m off the road, where the cold start's cost
    was 400 and its plan safe);
 2. the obstacle-free guess: plan once on a clear road, then again with the obstacles from
-   there (the stall escape's second start);
+   there, a few times while the cost falls (the stall escape's second start,
+   :func:`nearlimit.escape.from_obstacle_free_guess`);
 3. the other passing side of the nearest obstacle (its parabola mirrored);
 4. a braking guess: the same request with its speed targets lowered to a stop.
 
@@ -35,7 +36,7 @@ import numpy as np
 
 from nearlimit.car import CarGeometry
 from nearlimit.emergency import swerving_brakes
-from nearlimit.escape import without_obstacles
+from nearlimit.escape import from_obstacle_free_guess
 from nearlimit.fallback import grip_braking_plan
 from nearlimit.obstacles import moved
 from nearlimit.path import ReferencePath
@@ -131,8 +132,7 @@ class SafetyGuard:
             return
         if request.obstacles:
             self.planner.restore(start)
-            self.planner.plan(without_obstacles(request))
-            yield "obstacle-free guess", self.planner.plan(request)
+            yield "obstacle-free guess", from_obstacle_free_guess(self.planner, request)
             flipped = other_side(request)
             self.planner.restore(start)
             yield "other side", self.planner.plan(flipped)

@@ -36,9 +36,13 @@ def test_the_obstacle_free_guess_gets_the_car_moving_at_a_lower_cost(stalled_req
     plan = escape.plan(stalled_request)
     assert escape.escapes == 1 and plan.success
     assert plan.cost < 0.8 * plain.cost
-    assert plan.sigma[-1] > plain.sigma[-1] + 3.0  # it goes on instead of stopping
-    # The obstacle stays cleared: the plan's soft-constraint slack is small.
-    assert plan.cost_terms["obstacle"] < 1.0
+    # It goes farther. (Since the stage parabolas are turned midway, docs/design.md pitfall
+    # 30, the plain plan no longer stops here: it holds the car at 3.3 m/s, 11.4-11.6 m in
+    # 3 s, where the escape's goes 12.3-13.1 m.)
+    assert plan.sigma[-1] > plain.sigma[-1] + 0.5
+    # The obstacle stays cleared: the plan's soft-constraint slack is small (w_o O_tol^2 with
+    # w_o = 1e4: O_tol below 3 cm).
+    assert plan.cost_terms["obstacle"] < 10.0
 
 
 def test_a_clear_road_never_triggers_the_escape(stalled_request):
@@ -72,8 +76,10 @@ class _CountingPlanner:
 
 def test_a_losing_second_guess_leaves_the_planner_warm_from_the_plan_driven(stalled_request):
     held_back = NlpPlanner(mode="converged", gamma=ENV.gamma).plan(stalled_request)
-    first, obstacle_free, worse = (replace(held_back, cost=c) for c in (10.0, 5.0, 20.0))
-    inner = _CountingPlanner([first, obstacle_free, worse, first])
+    first, obstacle_free, worse, worse_still = (
+        replace(held_back, cost=c) for c in (10.0, 5.0, 20.0, 30.0)
+    )
+    inner = _CountingPlanner([first, obstacle_free, worse, worse_still] * 2)
     escape = StallEscape(inner)
     assert escape.plan(stalled_request) is first
     assert escape.escapes == 0
@@ -84,8 +90,12 @@ def test_a_losing_second_guess_leaves_the_planner_warm_from_the_plan_driven(stal
 
 def test_a_winning_second_guess_keeps_its_own_warm_start(stalled_request):
     held_back = NlpPlanner(mode="converged", gamma=ENV.gamma).plan(stalled_request)
-    first, obstacle_free, better = (replace(held_back, cost=c) for c in (10.0, 5.0, 2.0))
-    inner = _CountingPlanner([first, obstacle_free, better])
+    """The second guess is solved again while its cost falls (escape.FURTHER_SOLVES): the
+    cheapest is returned and the planner is left warm from it, not from the one after."""
+    first, obstacle_free, better, best, no_better = (
+        replace(held_back, cost=c) for c in (10.0, 5.0, 2.0, 1.0, 3.0)
+    )
+    inner = _CountingPlanner([first, obstacle_free, better, best, no_better])
     escape = StallEscape(inner)
-    assert escape.plan(stalled_request) is better
-    assert escape.escapes == 1 and inner.snapshot() == 3
+    assert escape.plan(stalled_request) is best
+    assert escape.escapes == 1 and inner.snapshot() == 4
