@@ -103,8 +103,9 @@ def stage_parabolas(
     past = sigma[1:, None] > obstacle_sigma
     for j, o in enumerate(obstacles):
         heading = np.arctan2(request.ref_y(midway[:, j], 1), request.ref_x(midway[:, j], 1))
+        approach, exit_side = o, o.exit_side()
         for k in range(steps):
             centre = o.centre if centres[j] is None else centres[j][k]
-            shape = o.exit_side() if past[k, j] else o
+            shape = exit_side if past[k, j] else approach
             coefficients[k, j] = moved(shape, centre, heading[k]).coefficients
     return coefficients, mask
