@@ -512,7 +512,8 @@ class NlpPlanner:
         if self.model == "kinematic-bicycle":
             steer = self.settings.car.max_steer
             u[:, KBU.DELTA] = np.minimum(np.maximum(u[:, KBU.DELTA], -steer), steer)
-            u[:, KBU.A] = _within_envelope(env, np.column_stack([u[:, KBU.A], 0 * u[:, 0]]))[:, 0]
+            alone = np.column_stack([u[:, KBU.A], np.zeros(len(u))])  # a with no turning
+            u[:, KBU.A] = _within_envelope(env, alone)[:, 0]
             u[:, KBU.DELTA] = self._steering_within(request, x0, u)
         else:
             u[:] = _within_envelope(env, u)

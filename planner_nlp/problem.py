@@ -185,7 +185,8 @@ def stage_terms(
     lower, upper] of the corridor (m); root_weights: the square roots of the weights by residual
     name (numbers or symbols); accelerations: (u_x, u_y) the envelope bounds
     (:func:`envelope_accelerations`). Returns ({name in ``RESIDUALS``: residual rows}, g_env
-    (n_env,): the ellipse (<= 1), the polygon (<= 0) and for the point mass -v_{k+1} (<= 0),
+    (n_env,): the ellipse (<= 1), the polygon (<= 0) and for the point mass and the bicycle
+    -v_{k+1} (<= 0),
     g_obs (slots,), g_road (2,)); the cost is the sum of the squared residuals.
     """
     alpha, beta = env[0], env[1]
