@@ -69,12 +69,15 @@ def obstacle_mask(
     sigma: np.ndarray,
     slots: int,
     window: float,
-    centres: list[np.ndarray | None] | None = None,
+    obstacle_sigma: np.ndarray | None = None,
 ) -> np.ndarray:
     """(K, slots): 1 where the predicted sigma of state k + 1 (sigma is (K+1,), m) is within
     the obstacle's window (:func:`obstacle_windows`) of obstacle j's sigma at that time, else
-    0 (and 0 for unused slots). ``centres`` as :func:`stage_obstacle_sigma`."""
-    distance = np.abs(sigma[1:, None] - stage_obstacle_sigma(request, slots, centres))
+    0 (and 0 for unused slots). ``obstacle_sigma`` is :func:`stage_obstacle_sigma` of the
+    request when the caller has it already."""
+    if obstacle_sigma is None:
+        obstacle_sigma = stage_obstacle_sigma(request, slots)
+    distance = np.abs(sigma[1:, None] - obstacle_sigma)
     return (distance <= obstacle_windows(request, slots, window)[None, :]).astype(float)
 
 
@@ -97,8 +100,8 @@ def stage_parabolas(
             coefficients[:, j] = o.coefficients
         return coefficients, mask
     centres = stage_centres(request, slots)
-    mask = obstacle_mask(request, sigma, slots, window, centres)
     obstacle_sigma = stage_obstacle_sigma(request, slots, centres)
+    mask = obstacle_mask(request, sigma, slots, window, obstacle_sigma)
     midway = 0.5 * (sigma[1:, None] + obstacle_sigma)
     past = sigma[1:, None] > obstacle_sigma
     for j, o in enumerate(obstacles):

@@ -112,18 +112,16 @@ class QpPattern:
         variables = [np.arange(steps * nu)]
         if any(self.seen_slots):
             variables.append(slack)
-        # The corridor stays when nothing else would (CasADi's qpOASES wants at least one row).
-        road = self.road or not (layout.n_env or any(self.seen_slots))
-        if road:
+        if self.road:
             variables.append(slack + 1)
         env_rows = steps * layout.n_env
         obstacle_rows = env_rows + layout.slots * np.arange(steps)
         # the ellipse and the polygon's own rows, then the rows after the padded polygon
-        own_rows = np.arange(min(1 + self.polygon_rows, layout.n_env))
+        own_rows = np.arange(1 + self.polygon_rows)
         own_rows = np.concatenate([own_rows, np.arange(1 + POLYGON_ROWS, layout.n_env)])
         rows = [(layout.n_env * np.arange(steps)[:, None] + own_rows).ravel()]
         rows += [obstacle_rows + j for j, seen in enumerate(self.seen_slots) if seen]
-        if road:
+        if self.road:
             start = env_rows + steps * layout.slots
             rows.append(np.arange(start, start + steps * ROAD_ROWS))
         return np.sort(np.concatenate(variables)), np.sort(np.concatenate(rows))
