@@ -61,8 +61,11 @@ def other_side(request: PlanRequest) -> PlanRequest | None:
 
 
 def braking_targets(request: PlanRequest) -> PlanRequest:
-    """The request with a speed target of zero: the planner brakes as hard as its cost says."""
-    return replace(request, v_max=0.0)
+    """The request with every stage's speed target capped at zero: the planner brakes as hard
+    as its cost says. (Setting v_max = 0 alone, as this once did, left the per-stage targets as
+    they were and shrank the swerve zones that v_max sizes: the "braking guess" asked for more
+    speed, and on paper-obstacles it was driven into the first half circle at 19.8 m/s.)"""
+    return replace(request, speed_target_cap=0.0)
 
 
 def along(plan: Plan, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -244,7 +244,8 @@ def stage_speed_bounds(
     the quasi-steady-state speed at sigma_k (:func:`nearlimit.qss.limited_speeds` over the
     request's speed-limit samples): the lateral limit ``speed_factor`` sqrt(a_lat / |kappa|),
     accelerating with what the friction ellipse leaves, braking at ``braking_share`` of
-    a_min(v) for the curves ahead, and at most the paper's v0 + a_max T. The plan slows for a
+    a_min(v) for the curves ahead, and at most the paper's v0 + a_max T. Either way no target
+    exceeds the request's ``speed_target_cap``. The plan slows for a
     curve only when it has to, not as soon as the curve enters the horizon, and it is not
     asked for speeds beyond reach (which it would trade for lateral error).
 
@@ -257,9 +258,10 @@ def stage_speed_bounds(
     left out: the car slowed for every obstacle it had not yet moved aside for, the narrower
     parabolas of the lower speeds delayed the move, and 5 of 7 runs stalled (docs/design.md).
     """
+    cap = request.speed_target_cap
     if sigma is None:
-        return np.full(request.steps, request.v_max)
+        return np.full(request.steps, min(request.v_max, cap))
     if profile is None:
         profile = stage_speed_profile(request, braking_share, speed_factor)
-    v_accel = request.v0 + request.a_max * request.horizon
+    v_accel = min(request.v0 + request.a_max * request.horizon, cap)
     return np.minimum(v_accel, np.interp(sigma[1:], request.speed_limit_sigma, profile))

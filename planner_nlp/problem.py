@@ -349,7 +349,9 @@ def stage_data(
     normals, lower, upper = road_corridor(request, stage_sigma, road_inset, stage_xy)
     return StageData(
         x0=model_state(request.state, model),
-        v_max=np.full(layout.steps, request.v_max) if v_max is None else np.asarray(v_max),
+        v_max=np.full(layout.steps, min(request.v_max, request.speed_target_cap))
+        if v_max is None
+        else np.asarray(v_max),
         envelope=env_vec,
         polygon_rows=len(env.polygon_b),
         obstacles=obstacles,

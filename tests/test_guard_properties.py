@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from closed_loop.car import car_geometry
 from nearlimit.envelope import identified_envelope
-from nearlimit.guard import CHECK_MARGIN, SafetyGuard
+from nearlimit.guard import CHECK_MARGIN, SafetyGuard, braking_targets
 from nearlimit.horizon import prepare_request
 from nearlimit.obstacles import CircleObstacle, PathMotion, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight
@@ -136,3 +136,21 @@ class _Reckless:
             return replace(braking_plan(request, 2.0, "path"), success=True, fallback=False)
         fast = replace(request, state=np.array([*request.state[:3], 20.0, 0.0, 0.0]))
         return replace(braking_plan(fast, 0.01, "path"), success=True, fallback=False)
+
+
+@pytest.mark.parametrize("name", ["nlp", "scp", "kinematic"])
+def test_the_braking_guess_brakes(planners, name):
+    """The guard's fourth start asks every stage for a stop: from 20 m/s on a clear straight
+    with an obstacle 80 m ahead, its plan slows at every stage and ends below 3 m/s (20 m/s
+    less 3 s of braking at 0.65 |a_min| or more), where the same request unchanged plans to
+    go on at speed. (Lowering v_max alone, as the guard once did, changed neither.)"""
+    path = ReferencePath.from_segments([Straight(400.0)])
+    request = _request(path, 20.0, (CircleObstacle(100.0, 3.5, 0.5),))
+    planner = planners[name]
+    planner.reset()
+    cruising = planner.plan(request)
+    planner.reset()
+    braking = planner.plan(braking_targets(request))
+    assert cruising.speed[-1] > 15.0
+    assert np.all(np.diff(braking.speed) <= 1e-6)
+    assert braking.speed[-1] < 20.0 - 3.0 * 0.65 * abs(request.a_min)
