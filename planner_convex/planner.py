@@ -207,6 +207,9 @@ class ScpPlanner:
             "y": float(w_y * np.sum((nxt[:, index.y] - py) ** 2)),
             "obstacle": float(w_o * np.sum(slack**2)),
             "road": float(w.road * np.sum(self.road_slack(request, states) ** 2)),
+            "overspeed": float(
+                w.overspeed * np.sum(np.maximum(nxt[:, index.speed] - speed_target, 0.0) ** 2)
+            ),
             "control": float(w_u * np.sum(controls**2)),
         }
 

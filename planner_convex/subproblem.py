@@ -200,6 +200,7 @@ class ConvexSubproblem:
         )
         cost = (
             w.speed * (cp.sum_squares(speed) - 2 * (p["v_max"] @ speed))  # |v_max - v|^2
+            + w.overspeed * cp.sum_squares(cp.pos(speed - p["v_max"]))
             + w.x * cp.sum_squares(X - p["ax"] - cp.multiply(p["bx"], sigma))
             + w.y * cp.sum_squares(Y - p["ay"] - cp.multiply(p["by"], sigma))
             + w.obstacle * cp.sum_squares(o)

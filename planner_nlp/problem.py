@@ -67,7 +67,8 @@ Model = Literal["double-integrator", "kinematic-bicycle", "point-mass"]
 SLACKS = ("O_tol", "R_tol")  # obstacle slack (eq. 14d), road-corridor slack (ours)
 ROAD_ROWS = 2  # corridor half-planes per stage (nearlimit.corridor)
 ENVELOPE_SIZE = 2 + 3 * POLYGON_ROWS  # alpha, beta, A (POLYGON_ROWS x 2), b (POLYGON_ROWS)
-RESIDUALS = ("speed", "x", "y", "obstacle", "road", "control")  # cost terms, in residual order
+# The cost terms, in residual order (``control`` last: it has nu rows per stage).
+RESIDUALS = ("speed", "x", "y", "obstacle", "road", "overspeed", "control")
 
 
 @dataclass(frozen=True)
@@ -218,6 +219,7 @@ def stage_terms(
         "y": [root_weights["y"] * (py - ref_y)],
         "obstacle": [root_weights["obstacle"] * o_tol],
         "road": [root_weights["road"] * r_tol],
+        "overspeed": [root_weights["overspeed"] * ca.fmax(pv - v_max, 0.0)],
         "control": [root_weights["control"] * control[i] for i in range(control.numel())],
     }
     return residuals, g_env, g_obs, g_road

@@ -22,6 +22,7 @@ from planner_nlp import NlpPlanner, NlpSettings
 from planner_nlp.compiled import compiled
 from planner_nlp.planner import MODEL_TAGS
 from planner_nlp.problem import (
+    RESIDUALS,
     build_problem,
     make_layout,
     pack_parameters,
@@ -364,7 +365,8 @@ def test_per_stage_functions_equal_the_whole_reference_nlp(model):
             np.asarray(v) for v in functions["qp_data"](x0, w, parameters.matrix.T, c)
         )
         # The whole NLP's residuals are grouped by term over the stages; the stages' by stage.
-        by_term = np.concatenate([*residuals[:5], residuals[5:].T.ravel()])
+        single = len(RESIDUALS) - 1  # one row per stage each; then the controls' nu rows
+        by_term = np.concatenate([*residuals[:single], residuals[single:].T.ravel()])
         assert by_term == pytest.approx(r0.ravel(), abs=1e-9)
         assert g.ravel() == pytest.approx(g0.ravel(), abs=1e-9)
         assert g_qp.ravel() == pytest.approx(g0.ravel(), abs=1e-9)
