@@ -16,8 +16,9 @@ class MpcWeights:
     x: float = 10.0  # w_X
     y: float = 10.0  # w_Y
     obstacle: float = 1e4  # w_o (the paper: 100)
-    overspeed: float = 10.0  # ours: w_over on max(v - v_max, 0)^2, on top of w_v: a speed
-    # above the stage's target costs (w_v + w_over) per m^2/s^2 (the paper: 0, symmetric)
+    overspeed: float = 100.0  # ours: w_over on max(v - v_max, 0)^2, on top of w_v: a speed
+    # above the stage's target costs w_v + w_over per (m/s)^2 (docs/design.md pitfall 32;
+    # the paper: 0, symmetric)
     control: float = 1e-4  # ours: sum |u|^2 regularization (0 for the paper's exact cost)
     road: float = 1e4  # ours: w_r on the road-corridor slack (nearlimit.corridor); the paper
     # has no road edges (0)
