@@ -16,7 +16,13 @@ other starts are tried, each from the planner's state before the first solve:
 3. the other passing side of the nearest obstacle (its parabola mirrored);
 4. a braking guess: the same request with its speed targets lowered to a stop.
 
-The cheapest plan that passes is returned and the planner is left warm from it. When none
+Of the plans that pass, the cheapest of the same request (the cold start, the obstacle-free
+guess) is returned; failing those, the braking guess; failing that, the other side; the
+planner is left warm from the plan returned. The braking guess and the other side solve other
+problems (targets at zero, a mirrored parabola), whose costs do not compare with the request's
+(the braking guess's targets at zero make its cost the largest by far), and the next request
+is posed on the first side again: taking the other side whenever it was cheaper made nlp
+alternate sides toward an obstacle on random:6 at 16-22 m/s and hit it. When none
 passes, the guard returns an **emergency plan**: the hardest braking the friction ellipse
 leaves with the path's curvature (:func:`nearlimit.fallback.grip_braking`: braking at
 |a_min| in a curve took the grip the car needed to stay on it, and it ran off the road), along
@@ -49,6 +55,9 @@ STANDING_SPEED = 1.0  # m/s, below this a car braking in an emergency is taken a
 CHECK_MARGIN = 0.25  # m, the guard's plans keep this from obstacles and the road's edges: the
 # car tracks a swerve within about that (measured: with 0, 1 of 14 runs touched an obstacle
 # while driving only plans that had passed)
+
+
+PREFERENCE = {"braking guess": 1, "other side": 2}  # the other starts are 0: the same request
 
 
 def other_side(request: PlanRequest) -> PlanRequest | None:
@@ -150,16 +159,19 @@ class SafetyGuard:
             self._last_safe, self._last_emergency = first, None
             return first
         rejected = [(first, verdict.reason)]
-        best: tuple[Plan, object] | None = None
+        best: tuple[tuple[int, float], Plan, object] | None = None
         self.planner.restore(before)
         for name, candidate in self._alternatives(request, before):
             result = self.check(candidate, request)
             if not result.safe:
                 rejected.append((candidate, f"{name}: {result.reason}"))
-            elif best is None or candidate.cost < best[0].cost or not np.isfinite(best[0].cost):
-                best = (candidate, self.planner.snapshot())
+                continue
+            cost = candidate.cost if np.isfinite(candidate.cost) else np.inf
+            rank = (PREFERENCE.get(name, 0), cost)
+            if best is None or rank < best[0]:
+                best = (rank, candidate, self.planner.snapshot())
         if best is not None:
-            plan, state = best
+            _, plan, state = best
             self.planner.restore(state)
             self._last_safe, self._last_emergency = plan, None
             return replace(plan, rejected=tuple(rejected))
