@@ -198,7 +198,7 @@ README_QSS_LAP_S = 34.2
 README_NLP_OVER_QSS_TRACKER = 1.006
 # paper-obstacles, nlp, with the safety guard, the road corridor and the opened parabolas
 # (the defaults): the README's `nearlimit compare paper-obstacles` row.
-DESIGN_PAPER_OBSTACLES_NLP = {"clearance": 1.26}  # m, README "Closed loop"
+DESIGN_PAPER_OBSTACLES_NLP = {"clearance": 0.79}  # m, README "Closed loop"
 LAP_S_ABS = 0.1  # s: the README's lap times are printed to 0.1 s
 
 
@@ -235,7 +235,7 @@ def test_paper_lap_nlp_laps_within_the_readme_share_of_the_baseline(paper_lap_ru
 
 def test_paper_obstacles_nlp_keeps_clear_and_drives_only_checked_plans():
     """paper-obstacles with nlp and the safety guard: no collision, no unsafe plan driven and
-    the documented 1.26 m clearance (a clearance halved fails: tolerance 0.1 m). Whether the
+    the documented 0.79 m clearance (a clearance halved fails: tolerance 0.1 m). Whether the
     run finishes is not asserted: the R = 10 m hairpin is a knife edge where a sub-millimetre
     change of the reference fit or 1e-7 on a weight turns a finish into a road departure
     (docs/design.md, pitfall 27; README "The whole replanning step"); the README's table

@@ -131,11 +131,11 @@ def _request(obstacles, time=0.0, speed=10.0):
 
 
 class _SafeWhenBraking(_Scripted):
-    """Drives into the obstacle unless asked to stop (speed target 0)."""
+    """Drives into the obstacle unless asked to stop (every speed target capped at 0)."""
 
     def plan(self, request):
         self.made += 1
-        return self.plans[1] if request.v_max == 0.0 else self.plans[0]
+        return self.plans[1] if request.speed_target_cap == 0.0 else self.plans[0]
 
 
 def test_the_guard_returns_a_safe_alternative_and_lists_what_it_rejected():
