@@ -47,6 +47,7 @@ from nearlimit.car import CarGeometry
 from nearlimit.corridor import road_corridor
 from nearlimit.cost import MpcWeights
 from nearlimit.envelope import POLYGON_ROWS, AccelerationEnvelope
+from nearlimit.horizon import stage_speed_bounds
 from nearlimit.models import (
     DIU,
     KB,
@@ -328,7 +329,8 @@ def stage_data(
 ) -> StageData:
     """The per-stage numbers of ``request``'s parameters.
 
-    ``v_max`` (K,) is the speed target of each stage (default: the request's single v_max).
+    ``v_max`` (K,) is the speed target of each stage (default: the request's single v_max, at most its
+    ``speed_target_cap``: :func:`nearlimit.horizon.stage_speed_bounds` without arc lengths).
     The road corridor (:func:`nearlimit.corridor.road_corridor`, ``road_inset`` m inside the
     road's edges) is linearized at the closest reference points of the guess's ``positions``
     (K+1, 2), else at ``sigma``, else at the request's s0 for every stage.
@@ -351,9 +353,7 @@ def stage_data(
     normals, lower, upper = road_corridor(request, stage_sigma, road_inset, stage_xy)
     return StageData(
         x0=model_state(request.state, model),
-        v_max=np.full(layout.steps, min(request.v_max, request.speed_target_cap))
-        if v_max is None
-        else np.asarray(v_max),
+        v_max=stage_speed_bounds(request, None) if v_max is None else np.asarray(v_max),
         envelope=env_vec,
         polygon_rows=len(env.polygon_b),
         obstacles=obstacles,
