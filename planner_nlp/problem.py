@@ -329,8 +329,9 @@ def stage_data(
 ) -> StageData:
     """The per-stage numbers of ``request``'s parameters.
 
-    ``v_max`` (K,) is the speed target of each stage (default: the request's single v_max, at most its
-    ``speed_target_cap``: :func:`nearlimit.horizon.stage_speed_bounds` without arc lengths).
+    ``v_max`` (K,) is the speed target of each stage (default: the request's single v_max,
+    at most its ``speed_target_cap``: :func:`nearlimit.horizon.stage_speed_bounds` without
+    arc lengths).
     The road corridor (:func:`nearlimit.corridor.road_corridor`, ``road_inset`` m inside the
     road's edges) is linearized at the closest reference points of the guess's ``positions``
     (K+1, 2), else at ``sigma``, else at the request's s0 for every stage.
