@@ -44,7 +44,7 @@ from nearlimit.car import CarGeometry
 from nearlimit.emergency import swerving_brakes
 from nearlimit.escape import from_obstacle_free_guess
 from nearlimit.fallback import grip_braking_plan
-from nearlimit.obstacles import moved
+from nearlimit.passing import ObstacleKey, obstacle_key, undecided, with_side, with_sides
 from nearlimit.path import ReferencePath
 from nearlimit.plan_check import PlanCheck, check_plan, stage_courses
 from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
@@ -64,9 +64,7 @@ def other_side(request: PlanRequest) -> PlanRequest | None:
     """The request with its nearest obstacle passed on the other side (None without one)."""
     if not request.obstacles:
         return None
-    nearest = request.obstacles[0]
-    flipped = moved(nearest, nearest.centre, nearest.axis_heading, side=-nearest.side)
-    return replace(request, obstacles=(flipped, *request.obstacles[1:]))
+    return with_side(request, 0, -request.obstacles[0].side)
 
 
 def braking_targets(request: PlanRequest) -> PlanRequest:
@@ -112,17 +110,20 @@ class SafetyGuard:
         self.name = planner.name
         self._last_safe: Plan | None = None
         self._last_emergency: Plan | None = None  # the last plan returned, when an emergency one
+        self._sides: dict[ObstacleKey, int] = {}  # each obstacle's chosen passing side
 
     def reset(self) -> None:
         self.planner.reset()
         self._last_safe = None
         self._last_emergency = None
+        self._sides = {}
 
     def snapshot(self) -> object:
-        return self.planner.snapshot(), self._last_safe, self._last_emergency
+        return self.planner.snapshot(), self._last_safe, self._last_emergency, dict(self._sides)
 
     def restore(self, snapshot: object) -> None:
-        inner, self._last_safe, self._last_emergency = snapshot
+        inner, self._last_safe, self._last_emergency, sides = snapshot
+        self._sides = dict(sides)
         self.planner.restore(inner)
 
     def check(self, plan: Plan, request: PlanRequest) -> PlanCheck:
@@ -151,9 +152,35 @@ class SafetyGuard:
         self.planner.restore(start)
         yield "braking guess", self.planner.plan(braking_targets(request))
 
+    def _sided_plan(self, request: PlanRequest, before: object) -> tuple[PlanRequest, Plan]:
+        """The request on its obstacles' chosen sides (:mod:`nearlimit.passing`) and its plan.
+        When its nearest obstacle that blocks the path within the plan's reach has no side yet, the request is planned
+        on both sides, each from ``before`` (the planner's snapshot), and the cheaper plan that
+        passes the check is kept and its side remembered; when neither passes, the first side
+        is kept and nothing is remembered."""
+        request = with_sides(request, self._sides)
+        first = self.planner.plan(request)
+        reach = float(first.sigma[-1]) if np.isfinite(first.sigma[-1]) else 0.0
+        index = undecided(request, self._sides, self.path, self.car, self.margin, reach)
+        if index is None:
+            return request, first
+        first_safe = self.check(first, request).safe
+        after_first = self.planner.snapshot()
+        flipped = with_side(request, index, -request.obstacles[index].side)
+        self.planner.restore(before)
+        second = self.planner.plan(flipped)
+        key = obstacle_key(request.obstacle_circles[index])
+        if self.check(second, flipped).safe and (not first_safe or _cost(second) < _cost(first)):
+            self._sides[key] = flipped.obstacles[index].side
+            return flipped, second
+        self.planner.restore(after_first)
+        if first_safe:
+            self._sides[key] = request.obstacles[index].side
+        return request, first
+
     def plan(self, request: PlanRequest) -> Plan:
         before = self.planner.snapshot()
-        first = self.planner.plan(request)
+        request, first = self._sided_plan(request, before)
         verdict = self.check(first, request)
         if verdict.safe:
             self._last_safe, self._last_emergency = first, None
@@ -166,13 +193,14 @@ class SafetyGuard:
             if not result.safe:
                 rejected.append((candidate, f"{name}: {result.reason}"))
                 continue
-            cost = candidate.cost if np.isfinite(candidate.cost) else np.inf
-            rank = (PREFERENCE.get(name, 0), cost)
+            rank = (PREFERENCE.get(name, 0), _cost(candidate))
             if best is None or rank < best[0]:
-                best = (rank, candidate, self.planner.snapshot())
+                best = (rank, candidate, self.planner.snapshot(), name)
         if best is not None:
-            _, plan, state = best
+            _, plan, state, name = best
             self.planner.restore(state)
+            if name == "other side":
+                self._sides[obstacle_key(request.obstacle_circles[0])] = -request.obstacles[0].side
             self._last_safe, self._last_emergency = plan, None
             return replace(plan, rejected=tuple(rejected))
         self.planner.restore(before)
@@ -230,6 +258,11 @@ class SafetyGuard:
         return min(
             verdict.min_obstacle_clearance_m, self.half_width - verdict.max_footprint_offset_m
         )
+
+
+def _cost(plan: Plan) -> float:
+    """The plan's cost, infinite when it has none."""
+    return plan.cost if np.isfinite(plan.cost) else np.inf
 
 
 def _travelled(plan: Plan) -> np.ndarray:
