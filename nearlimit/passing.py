@@ -9,6 +9,11 @@ and keeps the side of the cheaper plan that passes the check (docs/design.md, pi
 planner does not switch sides on the way to the obstacle (taking the cheaper side at every
 replanning made nlp alternate sides toward an obstacle on random:6 at 16-22 m/s and hit it).
 
+A chosen side is tried again when the car has come almost to a stop in front of the obstacle
+with a plan that holds back (:func:`nearlimit.escape.holds_back`): the side is then switched
+when the other side's plan passes the check and is cheaper (measured: a side chosen 25-40 m
+before the obstacle left the car standing 8 m before it on random:9 and random-moving:50).
+
 An obstacle is known by its circle at t = 0 (:func:`obstacle_key`), so a moving one keeps its
 side as it moves.
 """
@@ -66,21 +71,16 @@ def blocks_path(
     return abs(float(lateral)) < circle.radius + car.half_width + margin
 
 
-def undecided(
-    request: PlanRequest,
-    sides: dict[ObstacleKey, int],
-    path: ReferencePath,
-    car: CarGeometry,
-    margin: float,
-    reach: float,
-) -> int | None:
-    """The index of the nearest obstacle of ``request`` within ``reach`` m of arc length
-    ahead of the car (where its plan goes) that blocks the path and has no side in ``sides``
-    yet (None when there is none)."""
+def blocking(
+    request: PlanRequest, path: ReferencePath, car: CarGeometry, margin: float, reach: float
+) -> list[int]:
+    """The indices of the obstacles of ``request`` ahead of the car within ``reach`` m of arc
+    length that block the path (:func:`blocks_path`), nearest first."""
+    found = []
     for index, circle in enumerate(request.obstacle_circles):
-        if obstacle_key(circle) in sides or request.obstacle_sigma[index] > reach:
-            continue
-        s_hint = request.s0 + request.obstacle_sigma[index]
-        if blocks_path(circle, request.time, s_hint, path, car, margin):
-            return index
-    return None
+        ahead = request.obstacle_sigma[index]
+        if 0.0 <= ahead <= reach:
+            s_hint = request.s0 + ahead
+            if blocks_path(circle, request.time, s_hint, path, car, margin):
+                found.append(index)
+    return found
