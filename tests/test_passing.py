@@ -132,3 +132,64 @@ def test_an_obstacle_clear_of_the_path_is_planned_on_one_side():
     plan = guard.plan(_request((CircleObstacle(25.0, -3.0, 1.0),)))
     assert plan.message == "side 1"
     assert planner.made == 1
+
+
+class _Stuck:
+    """In front of an obstacle: on ``stuck_side`` a plan that stands still (its targets at
+    8 m/s: it holds back), costing ``prices[stuck_side]``; on the other side one that creeps
+    past it 2.5 m aside, costing ``prices[other]``."""
+
+    name = "stuck"
+
+    def __init__(self, stuck_side, prices):
+        self.stuck_side, self.prices = stuck_side, prices
+        self.made = 0
+
+    def reset(self):
+        """Nothing to forget."""
+
+    def snapshot(self):
+        return None
+
+    def restore(self, snapshot):
+        """Nothing to restore."""
+
+    def plan(self, request):
+        self.made += 1
+        side = request.obstacles[0].side
+        if side == self.stuck_side:
+            plan = braking_plan(request, 5.0, "path")
+        else:
+            creep = braking_plan(request, 0.01, "path")
+            plan = replace(creep, xy=creep.xy + np.array([0.0, 2.5 * side]))
+        targets = np.full(request.steps, 8.0)
+        return replace(
+            plan,
+            success=True,
+            fallback=False,
+            cost=self.prices[side],
+            speed_target=targets,
+            message=f"side {side}",
+        )
+
+
+def test_a_car_standing_in_front_of_the_obstacle_tries_the_other_side():
+    """At 0.5 m/s, 9 m before an obstacle on the path (beyond what the standing plan
+    reaches), the plan on the static rule's side (the left) holds back: the guard plans the
+    right too and takes it when it is cheaper, and keeps the left when it is not."""
+    obstacle = CircleObstacle(9.0, 0.0, 0.5)
+    cheaper = _Stuck(1, {1: 600.0, -1: 400.0})
+    plan = SafetyGuard(cheaper, STRAIGHT, HALF_WIDTH, CAR).plan(_request((obstacle,), speed=0.5))
+    assert (plan.message, cheaper.made) == ("side -1", 2)
+    dearer = _Stuck(1, {1: 600.0, -1: 900.0})
+    plan = SafetyGuard(dearer, STRAIGHT, HALF_WIDTH, CAR).plan(_request((obstacle,), speed=0.5))
+    assert (plan.message, dearer.made) == ("side 1", 2)
+
+
+def test_a_moving_car_does_not_try_the_other_side_of_a_decided_obstacle():
+    """At 5 m/s the same holding-back plan is driven as it is: the trial is for a car that
+    has (almost) stopped, on one plan."""
+    obstacle = CircleObstacle(40.0, 0.0, 0.5)
+    planner = _Stuck(1, {1: 600.0, -1: 400.0})
+    plan = SafetyGuard(planner, STRAIGHT, HALF_WIDTH, CAR).plan(_request((obstacle,), speed=5.0))
+    assert (plan.message, planner.made) == ("side 1", 1)
