@@ -54,22 +54,10 @@ def from_obstacle_free_guess(
     return best
 
 
-def holds_back(plan: Plan, request: PlanRequest, shortfall: float) -> bool:
-    """True when the plan's speeds fall short of its targets by more than ``shortfall`` of
-    them on average, in front of obstacles (plans without targets or obstacles never do)."""
-    if not request.obstacles or not plan.success or plan.speed_target.size == 0:
-        return False
-    missing = np.maximum(plan.speed_target - plan.speed[1:], 0.0)
-    return float(np.mean(missing)) > shortfall * float(np.mean(plan.speed_target))
-
-
-SHORTFALL = 0.3  # share of the speed targets a plan holding back misses on average
-
-
 class StallEscape:
     """``planner`` with the escape of the module docstring; a :class:`Planner` itself."""
 
-    def __init__(self, planner: WarmStartedPlanner, shortfall: float = SHORTFALL):
+    def __init__(self, planner: WarmStartedPlanner, shortfall: float = 0.3):
         self.planner = planner
         self.shortfall = shortfall
         self.name = planner.name
@@ -85,8 +73,12 @@ class StallEscape:
         self.planner.restore(snapshot)
 
     def holds_back(self, plan: Plan, request: PlanRequest) -> bool:
-        """:func:`holds_back` with this escape's ``shortfall``."""
-        return holds_back(plan, request, self.shortfall)
+        """True when the plan's speeds fall short of its targets by more than ``shortfall``
+        of them on average (plans without targets never do)."""
+        if not request.obstacles or not plan.success or plan.speed_target.size == 0:
+            return False
+        missing = np.maximum(plan.speed_target - plan.speed[1:], 0.0)
+        return float(np.mean(missing)) > self.shortfall * float(np.mean(plan.speed_target))
 
     def plan(self, request: PlanRequest) -> Plan:
         first = self.planner.plan(request)

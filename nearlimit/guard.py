@@ -2,11 +2,8 @@
 
 :class:`SafetyGuard` wraps an MPC planner (as the stall escape does). Each plan is checked
 densely (:func:`nearlimit.plan_check.check_plan`: footprint against every obstacle at its
-predicted position, corners within the road's half width). Each request is first posed on
-its obstacles' chosen passing sides: an obstacle on the path is planned on both sides when
-the plan first reaches it, and the side of the cheaper plan that passes is kept for the rest
-of the run (:mod:`nearlimit.passing`). A plan that fails is rejected and other starts are
-tried, each from the planner's state before the first solve:
+predicted position, corners within the road's half width). A plan that fails is rejected and
+other starts are tried, each from the planner's state before the first solve:
 
 1. a cold start: the planner's own first guess (coasting from the current state), without
    the warm start; a warm start shifted from the previous plan can lead the real-time SQP
@@ -23,10 +20,9 @@ Of the plans that pass, the cheapest of the same request (the cold start, the ob
 guess) is returned; failing those, the braking guess; failing that, the other side; the
 planner is left warm from the plan returned. The braking guess and the other side solve other
 problems (targets at zero, a mirrored parabola), whose costs do not compare with the request's
-(the braking guess's targets at zero make its cost the largest by far); when the other side is
-the plan returned, it becomes the obstacle's chosen side (going back to the first side at the
-next request made nlp alternate sides toward an obstacle on random:6 at 16-22 m/s and hit
-it). When none
+(the braking guess's targets at zero make its cost the largest by far), and the next request
+is posed on the first side again: taking the other side whenever it was cheaper made nlp
+alternate sides toward an obstacle on random:6 at 16-22 m/s and hit it. When none
 passes, the guard returns an **emergency plan**: the hardest braking the friction ellipse
 leaves with the path's curvature (:func:`nearlimit.fallback.grip_braking`: braking at
 |a_min| in a curve took the grip the car needed to stay on it, and it ran off the road), along
@@ -46,9 +42,9 @@ import numpy as np
 
 from nearlimit.car import CarGeometry
 from nearlimit.emergency import swerving_brakes
-from nearlimit.escape import SHORTFALL, from_obstacle_free_guess, holds_back
+from nearlimit.escape import from_obstacle_free_guess
 from nearlimit.fallback import grip_braking_plan
-from nearlimit.passing import ObstacleKey, blocking, obstacle_key, with_side, with_sides
+from nearlimit.obstacles import moved
 from nearlimit.path import ReferencePath
 from nearlimit.plan_check import PlanCheck, check_plan, stage_courses
 from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
@@ -68,7 +64,9 @@ def other_side(request: PlanRequest) -> PlanRequest | None:
     """The request with its nearest obstacle passed on the other side (None without one)."""
     if not request.obstacles:
         return None
-    return with_side(request, 0, -request.obstacles[0].side)
+    nearest = request.obstacles[0]
+    flipped = moved(nearest, nearest.centre, nearest.axis_heading, side=-nearest.side)
+    return replace(request, obstacles=(flipped, *request.obstacles[1:]))
 
 
 def braking_targets(request: PlanRequest) -> PlanRequest:
@@ -114,20 +112,17 @@ class SafetyGuard:
         self.name = planner.name
         self._last_safe: Plan | None = None
         self._last_emergency: Plan | None = None  # the last plan returned, when an emergency one
-        self._sides: dict[ObstacleKey, int] = {}  # each obstacle's chosen passing side
 
     def reset(self) -> None:
         self.planner.reset()
         self._last_safe = None
         self._last_emergency = None
-        self._sides = {}
 
     def snapshot(self) -> object:
-        return self.planner.snapshot(), self._last_safe, self._last_emergency, dict(self._sides)
+        return self.planner.snapshot(), self._last_safe, self._last_emergency
 
     def restore(self, snapshot: object) -> None:
-        inner, self._last_safe, self._last_emergency, sides = snapshot
-        self._sides = dict(sides)
+        inner, self._last_safe, self._last_emergency = snapshot
         self.planner.restore(inner)
 
     def check(self, plan: Plan, request: PlanRequest) -> PlanCheck:
@@ -156,64 +151,9 @@ class SafetyGuard:
         self.planner.restore(start)
         yield "braking guess", self.planner.plan(braking_targets(request))
 
-    def _sided_plan(self, request: PlanRequest, before: object) -> tuple[PlanRequest, Plan]:
-        """The request on its obstacles' chosen sides (:mod:`nearlimit.passing`) and its plan.
-        When the nearest obstacle that blocks the path within the plan's reach has no side
-        yet, the request is planned on both sides, each from ``before`` (the planner's
-        snapshot), and the cheaper plan that passes the check is kept and its side
-        remembered; when neither passes, the first side is kept and nothing is remembered."""
-        request = with_sides(request, self._sides)
-        first = self.planner.plan(request)
-        index = self._side_to_try(request, first)
-        if index is None:
-            return request, first
-        first_safe = self.check(first, request).safe
-        after_first = self.planner.snapshot()
-        flipped = with_side(request, index, -request.obstacles[index].side)
-        self.planner.restore(before)
-        second = self.planner.plan(flipped)
-        key = obstacle_key(request.obstacle_circles[index])
-        second_safe = self.check(second, flipped).safe
-        logger.info(
-            "%s at t = %.2f s: obstacle at s = %.1f m, side %+d cost %.1f (%s), side %+d cost "
-            "%.1f (%s)",
-            self.name,
-            request.time,
-            request.s0 + request.obstacle_sigma[index],
-            request.obstacles[index].side,
-            _cost(first),
-            "passes" if first_safe else "fails",
-            flipped.obstacles[index].side,
-            _cost(second),
-            "passes" if second_safe else "fails",
-        )
-        if second_safe and (not first_safe or _cost(second) < _cost(first)):
-            self._sides[key] = flipped.obstacles[index].side
-            return flipped, second
-        self.planner.restore(after_first)
-        if first_safe:
-            self._sides[key] = request.obstacles[index].side
-        return request, first
-
-    def _side_to_try(self, request: PlanRequest, first: Plan) -> int | None:
-        """The obstacle whose other side is to be planned too (:mod:`nearlimit.passing`):
-        the nearest blocking one within the plan's reach that has no side yet, or, when the
-        car is almost standing (below ``STANDING_SPEED``) and ``first`` holds back, the
-        nearest blocking one within the horizon's reach at the targets' speed."""
-        reach = float(first.sigma[-1]) if np.isfinite(first.sigma[-1]) else 0.0
-        found = blocking(request, self.path, self.car, self.margin, reach)
-        new = [i for i in found if obstacle_key(request.obstacle_circles[i]) not in self._sides]
-        if new:
-            return new[0]
-        if request.v0 >= STANDING_SPEED or not holds_back(first, request, SHORTFALL):
-            return None
-        reach = float(np.max(first.speed_target, initial=0.0)) * request.horizon
-        stuck = blocking(request, self.path, self.car, self.margin, reach)
-        return stuck[0] if stuck else None
-
     def plan(self, request: PlanRequest) -> Plan:
         before = self.planner.snapshot()
-        request, first = self._sided_plan(request, before)
+        first = self.planner.plan(request)
         verdict = self.check(first, request)
         if verdict.safe:
             self._last_safe, self._last_emergency = first, None
@@ -226,14 +166,13 @@ class SafetyGuard:
             if not result.safe:
                 rejected.append((candidate, f"{name}: {result.reason}"))
                 continue
-            rank = (PREFERENCE.get(name, 0), _cost(candidate))
+            cost = candidate.cost if np.isfinite(candidate.cost) else np.inf
+            rank = (PREFERENCE.get(name, 0), cost)
             if best is None or rank < best[0]:
-                best = (rank, candidate, self.planner.snapshot(), name)
+                best = (rank, candidate, self.planner.snapshot())
         if best is not None:
-            _, plan, state, name = best
+            _, plan, state = best
             self.planner.restore(state)
-            if name == "other side":
-                self._sides[obstacle_key(request.obstacle_circles[0])] = -request.obstacles[0].side
             self._last_safe, self._last_emergency = plan, None
             return replace(plan, rejected=tuple(rejected))
         self.planner.restore(before)
@@ -291,11 +230,6 @@ class SafetyGuard:
         return min(
             verdict.min_obstacle_clearance_m, self.half_width - verdict.max_footprint_offset_m
         )
-
-
-def _cost(plan: Plan) -> float:
-    """The plan's cost, infinite when it has none."""
-    return plan.cost if np.isfinite(plan.cost) else np.inf
 
 
 def _travelled(plan: Plan) -> np.ndarray:

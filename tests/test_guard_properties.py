@@ -157,9 +157,9 @@ def test_the_braking_guess_brakes(planners, name):
 
 
 def test_a_braking_guess_that_passes_is_taken_before_the_other_side():
-    """Both the braking guess and the other side pass where the request's own plans do not
-    (nor did either side when the guard tried both first, :mod:`nearlimit.passing`): the
-    guard returns the braking plan, though the other side's cost is lower."""
+    """Both the braking guess and the other side pass where the request's own plans do not:
+    the guard returns the braking plan, though the other side's cost is lower (the next
+    request is posed on the first side again, where the braking plan leaves the car room)."""
     path = ReferencePath.from_segments([Straight(200.0)])
     obstacle = CircleObstacle(45.0, 0.0, 1.0)
     guard = SafetyGuard(_SideTaker(), path, HALF_WIDTH, CAR)
@@ -174,14 +174,10 @@ def test_a_braking_guess_that_passes_is_taken_before_the_other_side():
 
 
 class _SideTaker:
-    """Plans through the obstacle at 20 m/s, except on the other side after its first two
-    plans (the guard's trial of both sides) (a stop short of it at 2 m/s^2, cost 1) and for
-    the braking guess (the same stop, cost 1000)."""
+    """Plans through the obstacle at 20 m/s, except on the other side (a stop short of it
+    at 2 m/s^2, cost 1) and for the braking guess (the same stop, cost 1000)."""
 
     name = "side-taker"
-
-    def __init__(self):
-        self.made = 0
 
     def reset(self):
         """Nothing to forget."""
@@ -195,8 +191,7 @@ class _SideTaker:
     def plan(self, request):
         from nearlimit.fallback import braking_plan
 
-        self.made += 1
-        flipped = self.made > 2 and bool(request.obstacles) and request.obstacles[0].side != 1
+        flipped = bool(request.obstacles) and request.obstacles[0].side != 1
         if request.speed_target_cap == 0.0 or flipped:
             braking = request.speed_target_cap == 0.0
             stop = braking_plan(request, 2.0, "path")
