@@ -2,8 +2,7 @@
 
 - Speed (:class:`SpeedLoop`): u = a_plan(t) (feed-forward) + PI on v_plan(t) - v_x, limited by a
   friction-circle cap (docs/design.md, pitfall 2): the commanded longitudinal acceleration may
-  use only what the measured lateral acceleration v_x r leaves of the tire limit mu g, but
-  braking of ``braking_floor`` mu g is always allowed (pitfall 34). Turned
+  use only what the measured lateral acceleration v_x r leaves of the tire limit mu g. Turned
   into wheel torques through the drivetrain (rear drive, 66/34 brakes, torque and power
   limits), with the air drag added to the drive force.
 - Steering (:class:`LowLevelController`): a subclass's steering law, rate-limited to the car's
@@ -29,7 +28,7 @@ class SpeedLoopGains:
     ki: float = 0.3  # (m/s^2) per m
     friction_margin: float = 0.95  # share of mu g the friction-circle cap allows
     friction_cap: bool = True  # docs/design.md, pitfall 2
-    braking_floor: float = 0.3  # share of mu g of braking the cap always allows (pitfall 34)
+    limit_braking: float = 1.0  # m/s^2, braking the cap always allows (pitfall 34)
     integral_limit: float = 2.0  # m, anti-windup bound on the speed integral
 
 
@@ -72,8 +71,7 @@ class SpeedLoop:
             limit = g.friction_margin * self.mu * GRAVITY
             lateral = state[S.VX] * state[S.YAW_RATE]
             available = np.sqrt(max(limit**2 - lateral**2, 0.0))
-            floor = g.braking_floor * self.mu * GRAVITY
-            command = float(np.clip(command, -max(available, floor), available))
+            command = float(np.clip(command, -max(available, g.limit_braking), available))
         return command, error
 
     def torques(self, state: np.ndarray, accel: float) -> tuple[np.ndarray, np.ndarray]:
