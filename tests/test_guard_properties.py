@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 from closed_loop.car import car_geometry
 from nearlimit.envelope import identified_envelope
+from nearlimit.fallback import braking_plan
 from nearlimit.guard import CHECK_MARGIN, SafetyGuard, braking_targets
 from nearlimit.horizon import prepare_request
 from nearlimit.obstacles import CircleObstacle, PathMotion, place_obstacle
@@ -111,10 +112,8 @@ def test_an_emergency_plan_follows_the_last_safe_plan():
     assert check_plan(second, path, HALF_WIDTH, (obstacle,), CAR, 0.0).safe
 
 
-class _Reckless:
-    """Plans a stop short of x = 30 m first, then straight through x = 45 m at 20 m/s."""
-
-    name = "reckless"
+class _Script:
+    """A scripted planner's warm state: how many plans it made."""
 
     def __init__(self):
         self.made = 0
@@ -128,14 +127,23 @@ class _Reckless:
     def restore(self, snapshot):
         self.made = snapshot
 
-    def plan(self, request):
-        from nearlimit.fallback import braking_plan
 
+def _through_at_20(request):
+    """A plan along the reference at 20 m/s from the request's position, barely braking."""
+    fast = replace(request, state=np.array([*request.state[:3], 20.0, 0.0, 0.0]))
+    return replace(braking_plan(fast, 0.01, "path"), success=True, fallback=False)
+
+
+class _Reckless(_Script):
+    """Plans a stop short of x = 30 m first, then straight through x = 45 m at 20 m/s."""
+
+    name = "reckless"
+
+    def plan(self, request):
         self.made += 1
         if self.made == 1:
             return replace(braking_plan(request, 2.0, "path"), success=True, fallback=False)
-        fast = replace(request, state=np.array([*request.state[:3], 20.0, 0.0, 0.0]))
-        return replace(braking_plan(fast, 0.01, "path"), success=True, fallback=False)
+        return _through_at_20(request)
 
 
 @pytest.mark.parametrize("name", ["nlp", "scp", "kinematic"])
@@ -173,24 +181,13 @@ def test_a_braking_guess_that_passes_is_taken_before_the_other_side():
     assert plan.rejected[0][1].startswith("obstacle 1")
 
 
-class _SideTaker:
+class _SideTaker(_Script):
     """Plans through the obstacle at 20 m/s, except on the other side (a stop short of it
     at 2 m/s^2, cost 1) and for the braking guess (the same stop, cost 1000)."""
 
     name = "side-taker"
 
-    def reset(self):
-        """Nothing to forget."""
-
-    def snapshot(self):
-        return None
-
-    def restore(self, snapshot):
-        """Nothing to restore."""
-
     def plan(self, request):
-        from nearlimit.fallback import braking_plan
-
         flipped = bool(request.obstacles) and request.obstacles[0].side != 1
         if request.speed_target_cap == 0.0 or flipped:
             braking = request.speed_target_cap == 0.0
@@ -202,5 +199,4 @@ class _SideTaker:
                 cost=1000.0 if braking else 1.0,
                 message="braking" if braking else "other side",
             )
-        fast = replace(request, state=np.array([*request.state[:3], 20.0, 0.0, 0.0]))
-        return replace(braking_plan(fast, 0.01, "path"), success=True, fallback=False, cost=5.0)
+        return replace(_through_at_20(request), cost=5.0)
