@@ -43,6 +43,7 @@ from nearlimit.planning import PlanRequest
 from nearlimit.stage_obstacles import stage_obstacle_sigma
 
 SWERVE_SHARE = 0.5  # share of the envelope's lateral limit beta a planned swerve may use
+SWERVE_FLOOR_SPEED = 5.0  # m/s: below it a parabola stays as open as at this speed
 
 
 def swerve_distance(displacement, speed, lateral_accel: float) -> np.ndarray:
@@ -54,8 +55,13 @@ def swerve_distance(displacement, speed, lateral_accel: float) -> np.ndarray:
 
 def swerve_parabola(parabola: Parabola, speed: float, share: float, beta: float) -> Parabola:
     """``parabola`` opened to c = a / (4 v^2) with a = ``share`` ``beta`` m/s^2 at ``speed``
-    v m/s (at least 1 m/s is assumed), or left as it is when it is wider already."""
-    return widened(parabola, share * beta / (4.0 * max(speed, 1.0) ** 2))
+    v m/s (at least ``SWERVE_FLOOR_SPEED``), or left as it is when it is wider already.
+
+    The floor keeps a braking car from closing the parabola in front of itself: with c rising
+    as 1 / v^2, a car slowing toward an obstacle near its path saw the parabola's edge retreat
+    with it and came to rest there, on the path, a few metres short (docs/design.md pitfall
+    35)."""
+    return widened(parabola, share * beta / (4.0 * max(speed, SWERVE_FLOOR_SPEED) ** 2))
 
 
 def swerve_zones(request: PlanRequest, share: float = SWERVE_SHARE) -> np.ndarray:

@@ -51,3 +51,18 @@ def test_the_opened_parabola_drops_by_the_swerve_within_its_distance(speed):
     assert opened.width_coefficient <= paper.width_coefficient
     xi = np.linspace(-30.0, 30.0, 61)
     assert np.all(opened.boundary(xi)[:, 1] >= paper.boundary(xi)[:, 1] - 1e-12)
+
+
+@given(speed=st.floats(0.0, 40.0), radius=st.floats(0.4, 1.2))
+def test_the_parabola_never_narrows_below_the_floor_speed(speed, radius):
+    """Closed form: c = min(c_paper, a / (4 max(v, v_floor)^2)) with a = share beta, so a car
+    braking below 5 m/s sees the parabola it saw at 5 m/s (pitfall 35), and a faster car sees
+    eq. (1)'s opening for its own speed."""
+    paper = bounding_parabola((0.0, 0.0), radius, 0.0, side=1)
+    share, beta = 0.5, 8.18
+    opened = swerve_parabola(paper, speed, share, beta)
+    expected = min(paper.width_coefficient, share * beta / (4.0 * max(speed, 5.0) ** 2))
+    assert opened.width_coefficient == pytest.approx(expected, rel=1e-12)
+    at_floor = swerve_parabola(paper, 5.0, share, beta)
+    if speed <= 5.0:
+        assert opened.width_coefficient == at_floor.width_coefficient
