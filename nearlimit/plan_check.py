@@ -8,8 +8,10 @@ obstacle circle at that obstacle's predicted position at the same time
 ``half_width`` - ``margin`` m of the reference path. A plan that starts inside the margin
 (the car is already there: stopped near the road's edge or an obstacle) is held to where it
 starts instead: it may not come closer to that obstacle, or farther out toward that edge,
-than at its first sample (never beyond the edge itself); else a car that stopped within the
-margin could never move again.
+than at its first sample; else a car that stopped within the margin could never move again.
+A plan that starts with a corner beyond the edge itself (the car has left the road: a
+tracking error, a slide) may not go farther out, and must end back on the road: else no plan
+would pass and the car could only brake to a stop off the road.
 
 The course angle is the direction of the planned motion (from the planned positions), not
 the planned heading: the double integrator's heading carries little physical meaning
@@ -129,8 +131,19 @@ def check_plan(
                 if gaps[k] < 0
                 else f"obstacle {index} at t = {t[k]:.2f} s: {gaps[k]:.2f} m from the footprint, less than the margin {kept:.2f} m"
             )
-    edge = max(half_width - margin, min(float(offsets[0]), half_width))
-    if not reason and worst_offset > edge:
-        k = int(np.argmax(offsets))
-        reason = f"off the road at t = {t[k]:.2f} s: corner {worst_offset:.2f} m from the path (half width {half_width:.2f} m, kept within {edge:.2f} m)"
+    reason = reason or _road_reason(t, offsets, half_width, margin)
     return PlanCheck(not reason, reason, clearance, worst_offset)
+
+
+def _road_reason(t: np.ndarray, offsets: np.ndarray, half_width: float, margin: float) -> str:
+    """Why the footprint's corner offsets (n,) m at times ``t`` fail the road's edge, or "":
+    within ``half_width`` - ``margin``, or no farther out than the first sample; a plan that
+    starts beyond the edge must also end on the road (module docstring)."""
+    start, worst = float(offsets[0]), float(offsets.max())
+    edge = max(half_width - margin, start)
+    if worst > edge:
+        k = int(np.argmax(offsets))
+        return f"off the road at t = {t[k]:.2f} s: corner {worst:.2f} m from the path (half width {half_width:.2f} m, kept within {edge:.2f} m)"
+    if start > half_width and offsets[-1] > half_width:
+        return f"off the road: starts with a corner {start:.2f} m from the path, beyond the edge ({half_width:.2f} m), and ends {offsets[-1]:.2f} m out: it does not come back"
+    return ""

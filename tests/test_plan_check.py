@@ -221,3 +221,16 @@ def test_a_blocked_road_stops_the_car_without_contact_and_names_the_obstacle(tmp
     assert summary.collisions == 0 and summary.unsafe_plans_driven == 0
     assert summary.blocked_by == 2  # the 3.2 m circle across the 3 m half width
     assert summary.min_obstacle_clearance_m > 0.25
+
+
+def test_a_plan_that_starts_beyond_the_edge_must_come_back_and_never_go_farther():
+    """A corner 5.2 m out on a 5 m road (the car has left it): a plan that steers back onto
+    the road passes; one that stays out, or goes farther out, does not."""
+    beyond = straight_plan(5.2 - CAR.half_width)
+    back = np.column_stack([np.zeros(16), np.linspace(0.0, -0.5, 16)])
+    returning = replace(beyond, xy=beyond.xy + back)
+    assert check_plan(returning, ROAD, 5.0, (), CAR, margin=0.25).safe
+    staying = check_plan(beyond, ROAD, 5.0, (), CAR, margin=0.25)
+    assert not staying.safe and "does not come back" in staying.reason
+    farther = check_plan(replace(beyond, xy=beyond.xy - back), ROAD, 5.0, (), CAR, margin=0.25)
+    assert not farther.safe and "off the road at t = 3.00 s" in farther.reason
