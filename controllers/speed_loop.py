@@ -2,10 +2,7 @@
 
 - Speed (:class:`SpeedLoop`): u = a_plan(t) (feed-forward) + PI on v_plan(t) - v_x, limited by a
   friction-circle cap (docs/design.md, pitfall 2): the commanded longitudinal acceleration may
-  use only what the measured lateral acceleration v_x r leaves of the tire limit mu g; with
-  the front axle's slip angle beyond the tire's peak (the front tires sliding: the car
-  ploughs on with the steering wound on and little yaw, so v_x r says there is grip to spare)
-  the car counts as at the limit (pitfall 36). Turned
+  use only what the measured lateral acceleration v_x r leaves of the tire limit mu g. Turned
   into wheel torques through the drivetrain (rear drive, 66/34 brakes, torque and power
   limits), with the air drag added to the drive force.
 - Steering (:class:`LowLevelController`): a subclass's steering law, rate-limited to the car's
@@ -20,7 +17,6 @@ import numpy as np
 
 from nearlimit.planning import Plan
 from sim.plant import N_INPUTS, S
-from sim.tire import peak_slip_angle
 from sim.vehicle import GRAVITY, VehicleParams, split_torques
 
 
@@ -59,18 +55,11 @@ class SpeedLoop:
     gains: SpeedLoopGains = field(default_factory=SpeedLoopGains)
     integral: float = 0.0  # m, integral of the speed error
 
-    def __post_init__(self):
-        front_load = self.vehicle.static_axle_loads()[0] / 2.0
-        self.front_peak_slip = peak_slip_angle(front_load, self.vehicle.tire, self.mu)  # rad
-
     def reset(self) -> None:
         self.integral = 0.0
 
-    def command(
-        self, state: np.ndarray, plan: Plan, time: float, front_slip: float = 0.0
-    ) -> tuple[float, float]:
-        """(capped acceleration command m/s^2, speed error m/s) from the plan at ``time``;
-        ``front_slip`` (rad): the front axle's slip angle (:func:`front_slip_angle`)."""
+    def command(self, state: np.ndarray, plan: Plan, time: float) -> tuple[float, float]:
+        """(capped acceleration command m/s^2, speed error m/s) from the plan at ``time``."""
         g = self.gains
         _, _, v_target, a_target = plan.sample(time)
         error = v_target - state[S.VX]
@@ -80,8 +69,7 @@ class SpeedLoop:
         command = a_target + g.kp * error + g.ki * self.integral
         if g.friction_cap:
             limit = g.friction_margin * self.mu * GRAVITY
-            sliding = abs(front_slip) > self.front_peak_slip
-            lateral = limit if sliding else state[S.VX] * state[S.YAW_RATE]
+            lateral = state[S.VX] * state[S.YAW_RATE]
             available = np.sqrt(max(limit**2 - lateral**2, 0.0))
             command = float(np.clip(command, -max(available, g.limit_braking), available))
         return command, error
@@ -95,13 +83,6 @@ class SpeedLoop:
         if force >= 0:
             return split_torques(v, force * v.wheel_radius, 0.0, omega)
         return split_torques(v, 0.0, -force * v.wheel_radius, omega)
-
-
-def front_slip_angle(state: np.ndarray, steer: float, vehicle: VehicleParams) -> float:
-    """The front axle's slip angle, rad: the steering angle less the direction of the front
-    axle's velocity, delta - atan((v_y + l_f r) / v_x) (v_x held at 1 m/s at least)."""
-    forward = max(float(state[S.VX]), 1.0)
-    return steer - float(np.arctan2(state[S.VY] + vehicle.cg_to_front * state[S.YAW_RATE], forward))
 
 
 class LowLevelController:
@@ -147,8 +128,7 @@ class LowLevelController:
 
     def step(self, state: np.ndarray, plan: Plan, time: float) -> ControlOutput:
         """Plant inputs (drive (4), brake (4), steering) for the next period."""
-        front_slip = front_slip_angle(state, self.steer, self.vehicle)
-        accel, speed_error = self.speed.command(state, plan, time, front_slip)
+        accel, speed_error = self.speed.command(state, plan, time)
         steer_wanted, lateral_error, target = self.lateral(state, plan, time)
         v = self.vehicle
         steer_wanted = float(np.clip(steer_wanted, -v.max_steer, v.max_steer))

@@ -129,18 +129,3 @@ def combined_forces(kappa, alpha, fz, params: TireParams, mu=1.0):
     svyk = dvyk * np.sin(p.rvy5 * np.arctan(p.rvy6 * kappa)) * p.lvyka
     fy_iso = gyk * fy0 + svyk
     return fx, fy_iso
-
-
-def peak_slip_angle(fz: float, params: TireParams, mu: float = 1.0) -> float:
-    """The slip angle (rad, > 0) at which the pure lateral force (4.E19) peaks at load ``fz``
-    N and road friction ``mu``: beyond it more slip brings less force."""
-    from scipy.optimize import minimize_scalar
-
-    grid = np.linspace(0.005, 0.8, 160)
-    forces = np.abs(pure_lateral(grid, fz, params, mu))
-    k = int(np.argmax(forces))
-    bounds = (grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)])
-    best = minimize_scalar(
-        lambda a: -abs(float(pure_lateral(a, fz, params, mu))), bounds=bounds, method="bounded"
-    )
-    return float(best.x)
