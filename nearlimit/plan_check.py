@@ -9,9 +9,10 @@ obstacle circle at that obstacle's predicted position at the same time
 (the car is already there: stopped near the road's edge or an obstacle) is held to where it
 starts instead: it may not come closer to that obstacle, or farther out toward that edge,
 than at its first sample; else a car that stopped within the margin could never move again.
-A plan that starts with a corner beyond the edge itself (the car has left the road: a
-tracking error, a slide) may not go farther out, and must end back on the road: else no plan
-would pass and the car could only brake to a stop off the road.
+A plan that starts with the footprint inside an obstacle or with a corner beyond the road's
+edge (the car has touched it or left the road: a tracking error, a slide) may not go deeper
+or farther out, and must end clear of it: else no plan would pass and the car could only
+brake to a stop where it is.
 
 The course angle is the direction of the planned motion (from the planned positions), not
 the planned heading: the double integrator's heading carries little physical meaning
@@ -121,18 +122,27 @@ def check_plan(
         gaps = footprint_clearance(
             xy, course, car.half_length, car.half_width, obstacle.centre_at(t), obstacle.radius
         )
-        k = int(np.argmin(gaps))
-        kept = min(margin, max(float(gaps[0]), 0.0))  # the margin, or what the start has
-        if gaps[k] < clearance:
-            clearance = float(gaps[k])
-        if gaps[k] < kept and not reason:
-            reason = (
-                f"obstacle {index} at t = {t[k]:.2f} s: footprint {-gaps[k]:.2f} m inside"
-                if gaps[k] < 0
-                else f"obstacle {index} at t = {t[k]:.2f} s: {gaps[k]:.2f} m from the footprint, less than the margin {kept:.2f} m"
-            )
+        clearance = min(clearance, float(gaps.min()))
+        reason = reason or _obstacle_reason(index, t, gaps, margin)
     reason = reason or _road_reason(t, offsets, half_width, margin)
     return PlanCheck(not reason, reason, clearance, worst_offset)
+
+
+def _obstacle_reason(index: int, t: np.ndarray, gaps: np.ndarray, margin: float) -> str:
+    """Why the footprint's clearances (n,) m to obstacle ``index`` at times ``t`` fail, or "":
+    at least ``margin``, or no less than at the first sample; a plan that starts with the
+    footprint inside the obstacle must also end clear of it (module docstring)."""
+    k = int(np.argmin(gaps))
+    kept = min(margin, float(gaps[0]))  # the margin, or what the start has
+    if gaps[k] < kept:
+        if gaps[k] < 0:
+            return f"obstacle {index} at t = {t[k]:.2f} s: footprint {-gaps[k]:.2f} m inside"
+        return f"obstacle {index} at t = {t[k]:.2f} s: {gaps[k]:.2f} m from the footprint, less than the margin {kept:.2f} m"
+    if gaps[0] < 0 and gaps[-1] < 0:
+        return (
+            f"obstacle {index}: the footprint starts {-gaps[0]:.2f} m inside and does not get clear"
+        )
+    return ""
 
 
 def _road_reason(t: np.ndarray, offsets: np.ndarray, half_width: float, margin: float) -> str:

@@ -234,3 +234,19 @@ def test_a_plan_that_starts_beyond_the_edge_must_come_back_and_never_go_farther(
     assert not staying.safe and "does not come back" in staying.reason
     farther = check_plan(replace(beyond, xy=beyond.xy - back), ROAD, 5.0, (), CAR, margin=0.25)
     assert not farther.safe and "off the road at t = 3.00 s" in farther.reason
+
+
+def test_a_plan_that_starts_inside_an_obstacle_must_get_clear_and_never_go_deeper():
+    """The footprint starts 0.2 m into a circle beside it (the car has touched it): driving
+    on and away passes; standing still, or creeping toward it, does not."""
+    touching = CircleObstacle(0.0, CAR.half_width - 0.2 + 1.0, 1.0)
+    away = np.column_stack([np.zeros(16), np.linspace(0.0, -0.5, 16)])
+    driving_on = straight_plan(0.0, speed=5.0)
+    assert check_plan(
+        replace(driving_on, xy=driving_on.xy + away), ROAD, 5.0, (touching,), CAR
+    ).safe
+    standing = replace(straight_plan(0.0, speed=0.0), speed=np.zeros(16))
+    stuck = check_plan(standing, ROAD, 5.0, (touching,), CAR)
+    assert not stuck.safe and "does not get clear" in stuck.reason
+    deeper = check_plan(replace(standing, xy=standing.xy - away), ROAD, 5.0, (touching,), CAR)
+    assert not deeper.safe and "m inside" in deeper.reason
