@@ -6,10 +6,13 @@ import numpy as np
 import pytest
 
 from experiments.scenario import load_scenario
+from nearlimit.car import CarGeometry
 from nearlimit.envelope import identified_envelope
 from nearlimit.escape import StallEscape
+from nearlimit.guard import CHECK_MARGIN
 from nearlimit.horizon import prepare_request
 from nearlimit.obstacles import place_obstacle
+from nearlimit.plan_check import check_plan
 from planner_nlp import NlpPlanner
 
 ENV = identified_envelope()
@@ -17,14 +20,14 @@ ENV = identified_envelope()
 # in the 135 deg turn, where every MPC stopped and stayed.
 STALLED_STATE = [-145.746, 39.340, 3.2175, 2.9766, 0.5156, 0.0735]
 STALLED_S0 = 328.62
+SCENARIO = replace(load_scenario("paper-obstacles"), mu=0.6)
 
 
 @pytest.fixture(scope="module")
 def stalled_request():
-    scenario = replace(load_scenario("paper-obstacles"), mu=0.6)
-    placed = tuple(place_obstacle(o, scenario.path) for o in scenario.obstacles)
+    placed = tuple(place_obstacle(o, SCENARIO.path) for o in SCENARIO.obstacles)
     return prepare_request(
-        np.array(STALLED_STATE), scenario.path, ENV, 0.6, placed, time=28.1, s_hint=STALLED_S0
+        np.array(STALLED_STATE), SCENARIO.path, ENV, 0.6, placed, time=28.1, s_hint=STALLED_S0
     )
 
 
@@ -40,9 +43,19 @@ def test_the_obstacle_free_guess_gets_the_car_moving_at_a_lower_cost(stalled_req
     # 30, the plain plan no longer stops here: it holds the car at 3.3 m/s, 11.4-11.6 m in
     # 3 s, where the escape's goes 12.3-13.1 m.)
     assert plan.sigma[-1] > plain.sigma[-1] + 0.5
-    # The obstacle stays cleared: the plan's soft-constraint slack is small (w_o O_tol^2 with
-    # w_o = 1e4: O_tol below 3 cm).
-    assert plan.cost_terms["obstacle"] < 10.0
+    # The obstacle stays cleared: the footprint keeps the safety guard's margin from every
+    # circle along the whole plan, sampled every 0.05 s. (The soft slack is not the measure:
+    # with the parabolas opened for at least 5 m/s, pitfall 35, the real-time plan pays about
+    # 50 of obstacle cost on a parabola wider than the grown circle, 0.95 m clear of it.)
+    verdict = check_plan(
+        plan,
+        SCENARIO.path,
+        SCENARIO.half_width,
+        stalled_request.obstacle_circles,
+        CarGeometry(),
+        margin=CHECK_MARGIN,
+    )
+    assert verdict.safe, verdict.reason
 
 
 def test_a_clear_road_never_triggers_the_escape(stalled_request):
