@@ -42,6 +42,7 @@ from nearlimit.swerve import SWERVE_SHARE, swerve_parabola, swerve_zones
 from numerics.constants import GRAVITY
 
 _KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(beta / 1e-6))
+STAGE_BRAKING_SHARE = 0.65  # share of |a_min(v)| the per-stage speed targets brake at (pitfall 4)
 
 
 @dataclass(frozen=True)
@@ -218,7 +219,9 @@ def prepare_request(
 
 
 def stage_speed_profile(
-    request: PlanRequest, braking_share: float = 0.65, speed_factor: float = 1.0
+    request: PlanRequest,
+    braking_share: float = STAGE_BRAKING_SHARE,
+    speed_factor: float = 1.0,
 ) -> np.ndarray:
     """The quasi-steady-state speeds (m,) m/s over the request's speed-limit samples that
     :func:`stage_speed_bounds` interpolates (see there); computed once per request. Where the
@@ -233,7 +236,7 @@ def stage_speed_profile(
 def stage_speed_bounds(
     request: PlanRequest,
     sigma: np.ndarray | None,
-    braking_share: float = 0.65,
+    braking_share: float = STAGE_BRAKING_SHARE,
     speed_factor: float = 1.0,
     profile: np.ndarray | None = None,
 ) -> np.ndarray:
