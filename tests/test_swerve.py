@@ -10,6 +10,8 @@ from hypothesis import strategies as st
 from nearlimit.obstacles import bounding_parabola
 from nearlimit.swerve import swerve_distance, swerve_parabola
 
+SHARE, BETA = 0.5, 8.18  # the swerve's share of beta and the identified envelope's beta, m/s^2
+
 
 def bang_bang_distance(displacement: float, speed: float, accel: float, dt: float = 1e-4):
     """Road covered by a lateral move of ``displacement`` m at ``speed`` m/s: full lateral
@@ -42,10 +44,9 @@ def test_the_opened_parabola_drops_by_the_swerve_within_its_distance(speed):
     """Its boundary falls by the whole vertex offset within eq. (1)'s distance of the vertex,
     and it still holds the paper's parabola (wider, never narrower)."""
     paper = bounding_parabola((0.0, 0.0), 1.0, 0.0, side=1)
-    share, beta = 0.5, 8.18
-    opened = swerve_parabola(paper, speed, share, beta)
+    opened = swerve_parabola(paper, speed, SHARE, BETA)
     d = opened.vertex_offset
-    length = float(swerve_distance(d, speed, share * beta))
+    length = float(swerve_distance(d, speed, SHARE * BETA))
     drop = opened.width_coefficient * length**2
     assert drop == pytest.approx(d, rel=1e-9) or opened.width_coefficient == paper.width_coefficient
     assert opened.width_coefficient <= paper.width_coefficient
@@ -59,10 +60,9 @@ def test_the_parabola_never_narrows_below_the_floor_speed(speed, radius):
     braking below 5 m/s sees the parabola it saw at 5 m/s (pitfall 35), and a faster car sees
     eq. (1)'s opening for its own speed."""
     paper = bounding_parabola((0.0, 0.0), radius, 0.0, side=1)
-    share, beta = 0.5, 8.18
-    opened = swerve_parabola(paper, speed, share, beta)
-    expected = min(paper.width_coefficient, share * beta / (4.0 * max(speed, 5.0) ** 2))
+    opened = swerve_parabola(paper, speed, SHARE, BETA)
+    expected = min(paper.width_coefficient, SHARE * BETA / (4.0 * max(speed, 5.0) ** 2))
     assert opened.width_coefficient == pytest.approx(expected, rel=1e-12)
-    at_floor = swerve_parabola(paper, 5.0, share, beta)
+    at_floor = swerve_parabola(paper, 5.0, SHARE, BETA)
     if speed <= 5.0:
         assert opened.width_coefficient == at_floor.width_coefficient
