@@ -14,9 +14,13 @@ so at a given speed and grip the row is driven fastest when the largest d / g^2 
 neighbouring obstacles is smallest. :func:`chosen_sides` picks the sides by dynamic
 programming over the obstacles in the order of their arc lengths: the cost of a choice is the
 sum of (d / g^2)^2 over neighbours (the car's own start, at offset 0, counts as the first
-neighbour), which the largest term dominates; a side whose passing point leaves the road's
-corridor is not taken while the other side's is inside; between choices of equal cost
-(obstacles hundreds of metres apart) the per-obstacle rule decides.
+neighbour), which the largest term dominates, plus ``FREE_MOVE``^2 for each obstacle passed
+against the per-obstacle rule, so that moves of d / g^2 below ``FREE_MOVE`` (obstacles a
+hundred metres apart) leave the rule alone. The side against the rule is open only when its
+passing point leaves at least ``MIN_SLOT`` m to the corridor's edge: passing an obstacle on
+the side its centre leans to puts the car's centre of gravity near the road's edge, and
+through slots of 0.16-0.8 m (the first version, without the limit) nlp, scp and the bicycle
+stalled in front of the obstacle on 7 of the first 69 random cells that had finished clean.
 
 The sides are chosen once, from the path's geometry alone, for the obstacles that do not
 move: a choice made again at every replanning, from the car's position, could change its mind
@@ -32,7 +36,10 @@ import numpy as np
 
 from nearlimit.obstacles import PlacedObstacle, moved
 
-RULE_PREFERENCE = 1e-9  # (1/m)^2: the cost of leaving the per-obstacle rule, for ties only
+FREE_MOVE = 1e-3  # 1/m: a d / g^2 this small is no reason to leave the rule (by eq. (2) it
+# takes 0.9 m/s^2 at 15 m/s, 3.6 at 30: 4 m of lateral move in 63 m of road)
+RULE_PREFERENCE = FREE_MOVE**2  # (1/m)^2: the cost of passing an obstacle against the rule
+MIN_SLOT = 1.0  # m: against the rule, the room the passing point leaves to the corridor's edge
 
 
 def passing_points(placed: PlacedObstacle) -> dict[int, float]:
@@ -63,8 +70,7 @@ def chosen_sides(
     previous_s, previous_points = start_s, {0: 0.0}
     for i, row_points in zip(order, points, strict=True):
         rule = placed[i].parabola.side
-        inside = {side for side, y in row_points.items() if abs(y) <= lateral_room}
-        allowed = inside or set(row_points)
+        allowed = _allowed_sides(row_points, rule, lateral_room)
         gap = placed[i].s - previous_s
         step = {}
         for side in allowed:
@@ -82,6 +88,17 @@ def chosen_sides(
     for i, side in zip(order, sides, strict=True):
         chosen[i] = _on_side(placed[i], side)
     return tuple(chosen)
+
+
+def _allowed_sides(points: dict[int, float], rule: int, lateral_room: float) -> set[int]:
+    """The rule's side, and the other when its passing point leaves ``MIN_SLOT`` to the
+    corridor's edge; of those, the ones whose passing point is on the road (all of them when
+    none is)."""
+    sides = {rule}
+    if lateral_room - abs(points[-rule]) >= MIN_SLOT:
+        sides.add(-rule)
+    inside = {side for side in sides if abs(points[side]) <= lateral_room}
+    return inside or sides
 
 
 def _on_side(placed: PlacedObstacle, side: int) -> PlacedObstacle:
