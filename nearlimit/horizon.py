@@ -38,7 +38,7 @@ from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
 from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline_uniform
-from nearlimit.swerve import SWERVE_SHARE, swerve_parabola, swerve_zones
+from nearlimit.swerve import SWERVE_SHARE, closing_speed, swerve_parabola, swerve_zones
 from numerics.constants import GRAVITY
 
 _KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(beta / 1e-6))
@@ -207,7 +207,7 @@ def prepare_request(
         mu=float(mu),
         envelope=env,
         obstacles=tuple(
-            swerve_parabola(o.parabola, v0, SWERVE_SHARE, env.beta)
+            swerve_parabola(o.parabola, closing_speed(o, v0, time), SWERVE_SHARE, env.beta)
             if config.swerve_parabolas
             else o.parabola
             for o in relevant

@@ -39,7 +39,7 @@ from nearlimit.obstacles import PlacedObstacle, moved
 FREE_MOVE = 1e-3  # 1/m: a d / g^2 this small is no reason to leave the rule (by eq. (2) it
 # takes 0.9 m/s^2 at 15 m/s, 3.6 at 30: 4 m of lateral move in 63 m of road)
 RULE_PREFERENCE = FREE_MOVE**2  # (1/m)^2: the cost of passing an obstacle against the rule
-MIN_SLOT = 1.0  # m: against the rule, the room the passing point leaves to the corridor's edge
+MIN_SLOT = 0.8  # m: against the rule, the room the passing point leaves to the corridor's edge
 
 
 def passing_points(placed: PlacedObstacle) -> dict[int, float]:

@@ -38,12 +38,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from nearlimit.obstacles import Parabola, widened
+from nearlimit.obstacles import Parabola, PlacedObstacle, widened
 from nearlimit.planning import PlanRequest
 from nearlimit.stage_obstacles import stage_obstacle_sigma
 
 SWERVE_SHARE = 0.5  # share of the envelope's lateral limit beta a planned swerve may use
 SWERVE_FLOOR_SPEED = 5.0  # m/s: below it a parabola stays as open as at this speed
+VELOCITY_STEP = 0.05  # s, half the central difference that measures an obstacle's velocity
 
 
 def swerve_distance(displacement, speed, lateral_accel: float) -> np.ndarray:
@@ -62,6 +63,22 @@ def swerve_parabola(parabola: Parabola, speed: float, share: float, beta: float)
     with it and came to rest there, on the path, a few metres short (docs/design.md pitfall
     35)."""
     return widened(parabola, share * beta / (4.0 * max(speed, SWERVE_FLOOR_SPEED) ** 2))
+
+
+def closing_speed(placed: PlacedObstacle, speed: float, time: float) -> float:
+    """m/s: how fast a car at ``speed`` m/s along the path gains on ``placed``'s obstacle at
+    ``time`` s: its speed less the obstacle's velocity along the parabola's axis (the path's
+    tangent where the obstacle was placed; a central difference of its predicted centres). The
+    stages see a moving obstacle's parabola where the obstacle will be (:mod:`nearlimit.stage_obstacles`),
+    so eq. (1) holds in the obstacle's frame, at this speed: a car following an obstacle at
+    4.4 m/s from 16 m/s has 2 (16 - 4.4) sqrt(d / a) of road to swerve in, not 2 16 sqrt(d / a)."""
+    obstacle = placed.obstacle
+    if not obstacle.moving:
+        return float(speed)
+    before, after = obstacle.centre_at(np.array([time - VELOCITY_STEP, time + VELOCITY_STEP]))
+    axis = placed.parabola.axis_heading
+    along = float((after - before) @ np.array([np.cos(axis), np.sin(axis)])) / (2 * VELOCITY_STEP)
+    return float(speed) - along
 
 
 def swerve_zones(request: PlanRequest, share: float = SWERVE_SHARE) -> np.ndarray:

@@ -213,3 +213,21 @@ def test_the_paper_switches_hide_the_road_and_keep_the_placed_parabolas():
     assert ours.road_half_width == 4.0 and paper.road_half_width == np.inf
     assert paper.obstacles[0] == obstacle.parabola
     assert ours.obstacles[0].width_coefficient < obstacle.parabola.width_coefficient  # opened
+
+
+def test_a_moving_obstacles_parabola_is_opened_for_the_closing_speed():
+    """A car at 16 m/s behind an obstacle moving the same way at 4.4 m/s: its parabola opens
+    to eq. (1) of nearlimit.swerve at 11.6 m/s, c = share beta / (4 11.6^2); the same
+    obstacle standing still, to c at 16 m/s."""
+    from nearlimit.obstacles import PathMotion
+    from nearlimit.swerve import SWERVE_SHARE
+
+    path = ReferencePath.from_segments([Straight(400.0)])
+    beta = ENVELOPE.scaled(1.0).beta
+    for motion, closing in ((PathMotion(path, 40.0, 0.3, 4.4), 11.6), (None, 16.0)):
+        obstacle = CircleObstacle(40.0, 0.3, 0.8, along=motion)
+        placed = place_obstacle(obstacle, path)
+        request = prepare_request(_state_on_path(path, 0.0, 16.0), path, ENVELOPE, 1.0, (placed,))
+        (parabola,) = request.obstacles
+        expected = SWERVE_SHARE * beta / (4.0 * closing**2)
+        assert parabola.width_coefficient == pytest.approx(expected, rel=1e-9)

@@ -66,3 +66,37 @@ def test_the_parabola_never_narrows_below_the_floor_speed(speed, radius):
     at_floor = swerve_parabola(paper, 5.0, SHARE, BETA)
     if speed <= 5.0:
         assert opened.width_coefficient == at_floor.width_coefficient
+
+
+@given(
+    speed=st.floats(0.0, 35.0),
+    obstacle_speed=st.floats(-15.0, 15.0),
+    heading=st.floats(-np.pi, np.pi),
+)
+def test_the_closing_speed_is_the_cars_less_the_obstacles_along_the_path(
+    speed, obstacle_speed, heading
+):
+    """A straight at ``heading``; obstacles moving along it at ``obstacle_speed`` (negative:
+    oncoming), by a ground velocity along it, by a ground velocity across it, and standing."""
+    from nearlimit.obstacles import CircleObstacle, PathMotion, place_obstacle
+    from nearlimit.path import ReferencePath, Straight
+    from nearlimit.swerve import closing_speed
+
+    path = ReferencePath.from_segments([Straight(400.0)], start_heading=heading)
+    x, y = path.offset_point(150.0, 0.4)
+    t = np.array([np.cos(heading), np.sin(heading)])
+    n = np.array([-t[1], t[0]])
+    along_path = CircleObstacle(x, y, 0.8, along=PathMotion(path, 150.0, 0.4, abs(obstacle_speed)))
+    along = CircleObstacle(x, y, 0.8, *(obstacle_speed * t))
+    across = CircleObstacle(x, y, 0.8, *(obstacle_speed * n))
+    standing = CircleObstacle(x, y, 0.8)
+    time = 2.0
+    closing = {
+        "along path": (along_path, speed - abs(obstacle_speed)),
+        "along": (along, speed - obstacle_speed),
+        "across": (across, speed),
+        "standing": (standing, speed),
+    }
+    for name, (obstacle, expected) in closing.items():
+        placed = place_obstacle(obstacle, path, time=time)
+        assert closing_speed(placed, speed, time) == pytest.approx(expected, abs=1e-6), name
