@@ -29,11 +29,9 @@ import numpy as np
 from closed_loop.car import car_geometry, parabola_margins
 from controllers.by_name import DEFAULT_CONTROLLER, make_controller
 from controllers.speed_loop import ControlOutput
-from nearlimit.corridor import corridor_inset
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.horizon import HorizonConfig, prepare_request
 from nearlimit.obstacles import CircleObstacle, PlacedObstacle, place_obstacle
-from nearlimit.passing import chosen_sides
 from nearlimit.path import ReferencePath
 from nearlimit.plan_acceleration import beyond_grip, planned_acceleration
 from nearlimit.plan_check import check_plan
@@ -174,8 +172,6 @@ def run_closed_loop(
     static: tuple[PlacedObstacle, ...] = tuple(
         place_obstacle(o, path, margins) for o in obstacles if not o.moving
     )
-    if config.horizon.joint_sides:
-        static = chosen_sides(static, half_width - corridor_inset(car))
     moving = tuple(o for o in obstacles if o.moving)
     unsafe, rejected, emergencies, beyond = 0, 0, 0, 0
     peak_acceleration = 0.0

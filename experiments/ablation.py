@@ -38,7 +38,6 @@ def ablation_steps() -> list[tuple[str, Setup]]:
     add("+ Stanley tracking controller", controller="stanley")
     add("+ road bounds in the MPCs", horizon={"road_bounds": True})
     add("+ parabolas opened to the swerve", horizon={"swerve_parabolas": True})
-    add("+ passing sides chosen together", horizon={"joint_sides": True})
     add("+ stall escape", stall_escape=True)
     add("+ point mass, not eq. (7) (pitfall 29)", point_mass=True)
     add("+ safety guard (= defaults)", safety_guard=True)

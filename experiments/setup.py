@@ -44,6 +44,5 @@ def paper_setup() -> Setup:
             lateral_limit="paper",
             road_bounds=False,
             swerve_parabolas=False,
-            joint_sides=False,
         ),
     )

@@ -43,7 +43,6 @@ SETUP_FLAGS = {  # sweep-file key -> Setup field the flag turns off
 HORIZON_FLAGS = {  # sweep-file key -> HorizonConfig field the flag turns off
     "no-road-bounds": "road_bounds",
     "no-swerve-parabolas": "swerve_parabolas",
-    "no-joint-sides": "joint_sides",
 }
 SETUP_KEYS = {
     "name",

@@ -70,8 +70,6 @@ class HorizonConfig:
     # the planners see no road edge, as in the paper; the safety guard still checks it)
     swerve_parabolas: bool = True  # obstacles' parabolas opened to the car's speed
     # (nearlimit.swerve); False: each placed obstacle's own parabola, as in the paper
-    joint_sides: bool = True  # the static obstacles' passing sides chosen together
-    # (nearlimit.passing); False: each by itself, as in the paper (the runner places them)
 
     def __post_init__(self):
         if not (self.horizon > 0 and self.step > 0):

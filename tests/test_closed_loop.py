@@ -337,32 +337,3 @@ def test_qss_tracker_says_it_ignores_obstacles(tmp_path):
     assert main(["run", str(scenario), "--planner", "qss-tracker", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["finished"] and summary["collisions"] == 1  # counted, not hidden
-
-
-class RecordsRequests(AlwaysFails):
-    """AlwaysFails that keeps every request it is given."""
-
-    def __init__(self):
-        self.requests = []
-
-    def plan(self, request):
-        self.requests.append(request)
-        return super().plan(request)
-
-
-@pytest.mark.parametrize("joint", [True, False])
-def test_the_runner_poses_a_slalom_on_one_side_when_the_sides_are_chosen_together(joint):
-    """Three static obstacles 10 m apart, 0.3 m right, left and right of a straight: the
-    paper's rule passes them left, right, left; chosen together (the default) all on one side."""
-    from nearlimit.horizon import HorizonConfig
-    from nearlimit.obstacles import CircleObstacle
-
-    path = ReferencePath.from_segments([Straight(200.0)])
-    obstacles = [CircleObstacle(20.0 + 10.0 * i, 0.3 * (-1) ** (i + 1), 0.5) for i in range(3)]
-    planner = RecordsRequests()
-    config = RunConfig(time_limit=0.05, horizon=HorizonConfig(joint_sides=joint))
-    run_closed_loop(planner, path, ENV, 1.0, 10.0, obstacles, config=config)
-    (request,) = planner.requests
-    sides = [parabola.side for parabola in request.obstacles]
-    assert len(sides) == 3
-    assert sides == ([sides[0]] * 3 if joint else [1, -1, 1])

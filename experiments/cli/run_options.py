@@ -32,9 +32,7 @@ def setup_from(args: argparse.Namespace):
         safety_guard=not args.no_safety_guard,
         point_mass=not args.no_point_mass,
         horizon=HorizonConfig(
-            road_bounds=not args.no_road_bounds,
-            swerve_parabolas=not args.no_swerve_parabolas,
-            joint_sides=not args.no_joint_sides,
+            road_bounds=not args.no_road_bounds, swerve_parabolas=not args.no_swerve_parabolas
         ),
         replan_period=args.replan_period,
     )
@@ -130,10 +128,4 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         "--no-swerve-parabolas",
         action="store_true",
         help="MPC planners: obstacle parabolas as placed, not opened to the car's speed (the paper)",
-    )
-    parser.add_argument(
-        "--no-joint-sides",
-        action="store_true",
-        help="MPC planners: each static obstacle's passing side by itself, not chosen with its "
-        "neighbours' (the paper)",
     )
