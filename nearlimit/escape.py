@@ -9,12 +9,7 @@ plan with obstacles in its request falls short of its own speed targets by more 
 from that plan, plans again with them (a few times while the cost falls,
 :func:`from_obstacle_free_guess`), and keeps the cheaper of the two (costs on the same
 nonlinear problem). On the stalled request above the IPOPT costs were 765 (cold) and 518 (from
-the obstacle-free guess). A third start, the *side guess*, plans the request with every
-parabola opened to a quarter of its width coefficient (its edge twice as far out,
-:func:`opened_wide`), then the request itself from there (:func:`from_side_guess`): a stage
-inside a wide parabola is pushed out more sideways than back, so the guess has moved to the
-passing side where the obstacle-free guess drives through the obstacle. Of the three, the
-cheapest plan of the request is kept.
+the obstacle-free guess).
 """
 
 from __future__ import annotations

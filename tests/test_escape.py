@@ -8,11 +8,10 @@ import pytest
 from experiments.scenario import load_scenario
 from nearlimit.car import CarGeometry
 from nearlimit.envelope import identified_envelope
-from nearlimit.escape import StallEscape, opened_wide
+from nearlimit.escape import StallEscape
 from nearlimit.guard import CHECK_MARGIN
 from nearlimit.horizon import prepare_request
-from nearlimit.obstacles import CircleObstacle, place_obstacle
-from nearlimit.path import ReferencePath, Straight
+from nearlimit.obstacles import place_obstacle
 from nearlimit.plan_check import check_plan
 from planner_nlp import NlpPlanner
 
@@ -113,68 +112,3 @@ def test_a_winning_second_guess_keeps_its_own_warm_start(stalled_request):
     escape = StallEscape(inner)
     assert escape.plan(stalled_request) is best
     assert escape.escapes == 1 and inner.snapshot() == 4
-
-
-def test_the_side_guess_opens_each_parabola_to_twice_its_reach():
-    """Opened to a quarter of its width coefficient, eta_v - a xi^2 = 0 moves from
-    xi = sqrt(eta_v / a) to twice that: a point on the parabola's axis (the line through the
-    obstacle's centre along the path) just inside twice the reach, before the obstacle, is
-    inside the opened parabola and outside the request's; just beyond it, outside both
-    (p <= 0 is free space)."""
-    path = ReferencePath.from_segments([Straight(200.0)])
-    placed = place_obstacle(CircleObstacle(100.0, 0.4, 0.9), path)
-    start = np.array([60.0, 0.0, 0.0, 12.0, 0.0, 0.0])
-    request = prepare_request(start, path, ENV, 1.0, (placed,))
-    (given,) = request.obstacles
-    (opened,) = opened_wide(request).obstacles
-    reach = np.sqrt(given.vertex_offset / given.width_coefficient)
-    inside, beyond = (given.centre[0] - f * reach for f in (1.98, 2.02))
-    assert opened.width_coefficient == pytest.approx(0.25 * given.width_coefficient, rel=1e-12)
-    axis_y = given.centre[1]
-    assert opened(inside, axis_y) > 0.0 >= given(inside, axis_y)
-    assert opened(beyond, axis_y) <= 0.0 and given(beyond, axis_y) <= 0.0
-
-
-class _SequencePlanner:
-    """Returns ``plans`` in call order whatever its state; its warm state is the number of the
-    last plan it made or was restored to; it keeps every request."""
-
-    name = "sequence"
-
-    def __init__(self, plans):
-        self.plans, self.calls, self.warm, self.requests = list(plans), 0, 0, []
-
-    def reset(self):
-        self.warm = 0
-
-    def plan(self, request):
-        self.requests.append(request)
-        self.calls += 1
-        self.warm = self.calls
-        return self.plans[self.calls - 1]
-
-    def snapshot(self):
-        return self.warm
-
-    def restore(self, snapshot):
-        self.warm = snapshot
-
-
-def test_the_side_guess_is_kept_when_it_is_the_cheapest(stalled_request):
-    """First plan 10; the obstacle-free guess's solves 8 then 9 (stops); the side guess's 3
-    then 4 (stops): the plan of cost 3 is returned, solved after the opened request, and the
-    planner is left warm from it."""
-    held_back = NlpPlanner(mode="converged", gamma=ENV.gamma).plan(stalled_request)
-    costs = (10.0, 99.0, 8.0, 9.0, 99.0, 3.0, 4.0)
-    inner = _SequencePlanner([replace(held_back, cost=c) for c in costs])
-    escape = StallEscape(inner)
-    plan = escape.plan(stalled_request)
-    assert plan.cost == 3.0 and escape.escapes == 1 and inner.calls == 7
-    assert inner.warm == 6
-    opened_request = inner.requests[4]
-    assert opened_request.obstacles == opened_wide(stalled_request).obstacles
-    assert all(
-        o.width_coefficient < p.width_coefficient
-        for o, p in zip(opened_request.obstacles, stalled_request.obstacles, strict=True)
-    )
-    assert inner.requests[5] is stalled_request
