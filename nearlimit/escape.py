@@ -19,7 +19,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from nearlimit.obstacles import widened
 from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
 
 logger = logging.getLogger(__name__)
@@ -30,7 +29,6 @@ FURTHER_SOLVES = 3  # solves of the same request after the obstacle-free guess, 
 # guess that drives through the obstacle it is not. Measured on random:23 at mu 0.7 (nlp
 # stopped 9.3 m before an obstacle in a curve): cost 153 611 after the first solve, 875 after
 # the second, 803 after the third (IPOPT: 778; standing still: 1221).
-SIDE_GUESS_WIDTH = 0.25  # the side guess's parabolas at this share of their width coefficient
 
 
 def without_obstacles(request: PlanRequest) -> PlanRequest:
@@ -38,25 +36,13 @@ def without_obstacles(request: PlanRequest) -> PlanRequest:
     return replace(request, obstacles=(), obstacle_sigma=(), obstacle_circles=())
 
 
-def opened_wide(request: PlanRequest, factor: float = SIDE_GUESS_WIDTH) -> PlanRequest:
-    """The same request with every obstacle's parabola opened to ``factor`` times its width
-    coefficient (wider: its edge ``1 / sqrt(factor)`` times as far from the obstacle)."""
-    return replace(
-        request,
-        obstacles=tuple(widened(o, factor * o.width_coefficient) for o in request.obstacles),
-    )
-
-
-def from_guess(
-    planner: WarmStartedPlanner,
-    guess: PlanRequest,
-    request: PlanRequest,
-    further: int = FURTHER_SOLVES,
+def from_obstacle_free_guess(
+    planner: WarmStartedPlanner, request: PlanRequest, further: int = FURTHER_SOLVES
 ) -> Plan:
-    """Plan ``request`` from the plan of ``guess`` (another request from the same state), then
-    solve it again from each result up to ``further`` times while its cost falls; the planner
-    is left warm from the plan returned."""
-    planner.plan(guess)
+    """Plan ``request`` from the plan of the same request on a clear road, then solve it again
+    from each result up to ``further`` times while its cost falls; the planner is left warm
+    from the plan returned."""
+    planner.plan(without_obstacles(request))
     best = planner.plan(request)
     for _ in range(further):
         kept = planner.snapshot()
@@ -66,22 +52,6 @@ def from_guess(
             break
         best = again
     return best
-
-
-def from_obstacle_free_guess(
-    planner: WarmStartedPlanner, request: PlanRequest, further: int = FURTHER_SOLVES
-) -> Plan:
-    """:func:`from_guess` from the same request on a clear road."""
-    return from_guess(planner, without_obstacles(request), request, further)
-
-
-def from_side_guess(
-    planner: WarmStartedPlanner, request: PlanRequest, further: int = FURTHER_SOLVES
-) -> Plan:
-    """:func:`from_guess` from the same request with its parabolas opened wide
-    (:func:`opened_wide`): a stage inside a wide parabola is pushed out sideways more than
-    back, so the guess moves to the passing side early."""
-    return from_guess(planner, opened_wide(request), request, further)
 
 
 class StallEscape:
@@ -115,24 +85,16 @@ class StallEscape:
         if not self.holds_back(first, request):
             return first
         after_first = self.planner.snapshot()
-        best, best_state, best_guess = first, after_first, None
-        for guess, start in (
-            ("obstacle-free", from_obstacle_free_guess),
-            ("side", from_side_guess),
-        ):
-            self.planner.restore(after_first)
-            plan = start(self.planner, request)
-            if plan.success and plan.cost < best.cost:
-                best, best_state, best_guess = plan, self.planner.snapshot(), guess
-        self.planner.restore(best_state)  # the next request starts from the plan driven
-        if best_guess is not None:
+        second = from_obstacle_free_guess(self.planner, request)
+        if second.success and second.cost < first.cost:
             self.escapes += 1
             logger.info(
-                "%s at t = %.2f s: %s guess, cost %.1f instead of %.1f",
+                "%s at t = %.2f s: obstacle-free guess, cost %.1f instead of %.1f",
                 self.name,
                 request.time,
-                best_guess,
-                best.cost,
+                second.cost,
                 first.cost,
             )
-        return best
+            return second
+        self.planner.restore(after_first)  # the next request starts from the plan driven
+        return first
