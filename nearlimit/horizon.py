@@ -205,13 +205,12 @@ def prepare_request(
     speed_limit = np.sqrt(lateral_accel / np.maximum(kappa_lim, _KAPPA_FLOOR))
 
     lo, hi = s0 - config.obstacle_behind, s0 + window[1] + config.obstacle_ahead_extra
-    ends = ((o, _arc_length_at_end(o, path, time, config.horizon)) for o in obstacles)
+    s_end = {id(o): _arc_length_at_end(o, path, time, config.horizon) for o in obstacles}
     travelled = v0 * config.horizon
-    met = sorted(
-        ((o, s_end) for o, s_end in ends if _within(o.s, s_end, lo, hi)),
-        key=lambda pair: approach_order(pair[0].s - s0, pair[1] - s0 - travelled, config.horizon),
+    relevant = sorted(
+        (o for o in obstacles if _within(o.s, s_end[id(o)], lo, hi)),
+        key=lambda o: approach_order(o.s - s0, s_end[id(o)] - s0 - travelled, config.horizon),
     )
-    relevant = [o for o, _ in met]
     return PlanRequest(
         time=float(time),
         state=x,
