@@ -104,43 +104,25 @@ def speed_bound(
     return float(min(v0 + a_max * horizon, np.sqrt(lateral_accel / max(kappa_max, _KAPPA_FLOOR))))
 
 
-def _arc_length_at_end(
-    placed: PlacedObstacle, path: ReferencePath, time: float, horizon: float
-) -> float:
-    """m: the obstacle's arc length at the horizon's end (its placed s when it does not move)."""
+def _within(
+    placed: PlacedObstacle, path: ReferencePath, lo: float, hi: float, time: float, horizon: float
+) -> bool:
+    """Whether an obstacle is on [lo, hi] (m of arc length) at some time of the horizon: at
+    its placed s, or, moving, where it will be at the horizon's end."""
+    if lo <= placed.s <= hi:
+        return True
     obstacle = placed.obstacle
     if not obstacle.moving:
-        return placed.s
+        return False
     if (
         obstacle.along is not None
     ):  # its arc length is known: no search that could take a wrong branch
-        return obstacle.along.s + obstacle.along.speed * (time + horizon)
-    end = obstacle.centre_at(time + horizon)  # a constant velocity or a sampled trajectory
-    reach = float(np.hypot(*(end - obstacle.centre_at(time)))) + 25.0
-    s_end, _ = path.project(end, s_hint=placed.s, window=reach)
-    return float(s_end)
-
-
-def _within(s_now: float, s_end: float, lo: float, hi: float) -> bool:
-    """Whether an obstacle at ``s_now`` m of arc length now and ``s_end`` at the horizon's end
-    is on [lo, hi] at some time of the horizon."""
-    return lo <= s_now <= hi or lo <= s_end <= hi or (s_now - lo) * (s_end - lo) < 0
-
-
-def approach_order(gap_now: float, gap_end: float, horizon: float) -> tuple[float, float]:
-    """The sort key of an obstacle in a request, nearest first as the car will meet it: its gap
-    to the car along the path is ``gap_now`` m now and ``gap_end`` m at the horizon's end
-    (``horizon`` s; the car at its speed, the obstacle from its predicted motion, both linear
-    in between). An obstacle the car reaches or is reached by within the horizon (the gap
-    changes sign) comes first, by the time it happens, (0, t); any other by its least gap and
-    when, (|gap|, 0 or horizon). So the obstacle just passed comes after those ahead, and one
-    closing from behind on a standing car before a static one beside it."""
-    if gap_now * gap_end <= 0.0:
-        span = gap_now - gap_end
-        return 0.0, horizon * gap_now / span if span != 0.0 else 0.0
-    if abs(gap_end) < abs(gap_now):
-        return abs(gap_end), horizon
-    return abs(gap_now), 0.0
+        s_end = obstacle.along.s + obstacle.along.speed * (time + horizon)
+    else:
+        end = obstacle.centre_at(time + horizon)  # a constant velocity or a sampled trajectory
+        reach = float(np.hypot(*(end - obstacle.centre_at(time)))) + 25.0
+        s_end, _ = path.project(end, s_hint=placed.s, window=reach)
+    return lo <= float(s_end) <= hi or (placed.s - lo) * (float(s_end) - lo) < 0
 
 
 def prepare_request(
@@ -205,11 +187,9 @@ def prepare_request(
     speed_limit = np.sqrt(lateral_accel / np.maximum(kappa_lim, _KAPPA_FLOOR))
 
     lo, hi = s0 - config.obstacle_behind, s0 + window[1] + config.obstacle_ahead_extra
-    s_end = {id(o): _arc_length_at_end(o, path, time, config.horizon) for o in obstacles}
-    travelled = v0 * config.horizon
     relevant = sorted(
-        (o for o in obstacles if _within(o.s, s_end[id(o)], lo, hi)),
-        key=lambda o: approach_order(o.s - s0, s_end[id(o)] - s0 - travelled, config.horizon),
+        (o for o in obstacles if _within(o, path, lo, hi, time, config.horizon)),
+        key=lambda o: abs(o.s - s0),
     )
     return PlanRequest(
         time=float(time),

@@ -116,7 +116,7 @@ def test_horizon_past_the_end_continues_straight():
     assert np.hypot(px - (end[0] + 35 * np.cos(h)), py - (end[1] + 35 * np.sin(h))) < 0.02
 
 
-def test_relevant_obstacles_are_those_in_the_window_in_the_order_the_car_meets_them():
+def test_relevant_obstacles_are_those_in_the_window_nearest_first():
     placed = [
         place_obstacle(CircleObstacle(*PATH.offset_point(s, 0.4), 1.0), PATH)
         for s in (150.0, 30.0, 60.0, 12.0)
@@ -125,10 +125,8 @@ def test_relevant_obstacles_are_those_in_the_window_in_the_order_the_car_meets_t
         _state_on_path(PATH, 20.0, 10.0), PATH, ENVELOPE, 1.0, obstacles=tuple(placed), s_hint=20.0
     )
     centres = [p.centre for p in request.obstacles]
-    expected = [placed[1].parabola.centre, placed[3].parabola.centre, placed[2].parabola.centre]
-    # At 10 m/s: 30 m is met after 1 s; 12 m, 8 m behind, is 8 m away at best; 60 m is 10 m
-    # ahead at the horizon's end; 150 m is out of range.
-    assert centres == expected
+    expected = [placed[3].parabola.centre, placed[1].parabola.centre, placed[2].parabola.centre]
+    assert centres == expected  # 12 m (8 m behind), 30 m, 60 m; 150 m is out of range
 
 
 def test_request_is_immutable():
@@ -233,48 +231,3 @@ def test_a_moving_obstacles_parabola_is_opened_for_the_closing_speed():
         (parabola,) = request.obstacles
         expected = SWERVE_SHARE * beta / (4.0 * closing**2)
         assert parabola.width_coefficient == pytest.approx(expected, rel=1e-9)
-
-
-def test_a_requests_obstacles_come_in_the_order_the_car_meets_them():
-    """The car at 15 m/s on a straight (45 m in the 3 s horizon): static obstacles 30, 12 and 5 m
-    ahead are met after 2.0, 0.8 and 0.33 s; one 4 m behind is never met and comes last, though
-    it is the nearest now (the order by |s - s0| put it second). Standing, the car is met first
-    by an obstacle closing from 9 m behind at 6 m/s (after 1.5 s), then the static one 5 m ahead."""
-    from nearlimit.obstacles import PathMotion
-
-    path = ReferencePath.from_segments([Straight(400.0)])
-    s0 = 100.0
-    static = [CircleObstacle(s0 + d, 2.0, 0.5) for d in (30.0, -4.0, 12.0, 5.0)]
-    placed = tuple(place_obstacle(o, path) for o in static)
-    request = prepare_request(_state_on_path(path, s0, 15.0), path, ENVELOPE, 1.0, placed)
-    assert [c.x - s0 for c in request.obstacle_circles] == pytest.approx([5.0, 12.0, 30.0, -4.0])
-
-    behind = CircleObstacle(s0 - 9.0, -2.0, 0.5, along=PathMotion(path, s0 - 9.0, -2.0, 6.0))
-    near = (place_obstacle(static[3], path), place_obstacle(behind, path))
-    standing = prepare_request(_state_on_path(path, s0, 0.0), path, ENVELOPE, 1.0, near)
-    assert standing.obstacle_circles == (behind, static[3])
-
-
-@given(
-    st.floats(-60.0, 60.0, allow_subnormal=False),
-    st.floats(-60.0, 60.0, allow_subnormal=False),
-    st.floats(0.5, 5.0),
-)
-def test_the_approach_order_is_the_crossing_time_or_the_least_gap(gap_now, gap_end, horizon):
-    """Against the linear gap g(t) = gap_now (1 - t / horizon) + gap_end t / horizon, sampled:
-    a gap that changes sign gives (0, the time it is 0); one that does not, its least |g| and
-    an end of the horizon where |g| is that least."""
-    from nearlimit.horizon import approach_order
-
-    t = np.linspace(0.0, horizon, 200001)
-    share = t / horizon
-    g = gap_now * (1.0 - share) + gap_end * share  # exact at both ends
-    closest, when = approach_order(gap_now, gap_end, horizon)
-    if np.any(g <= 0.0) and np.any(g >= 0.0):
-        assert closest == 0.0
-        assert when == pytest.approx(t[np.argmin(np.abs(g))], abs=horizon * 1e-5)
-    else:
-        assert closest == pytest.approx(np.min(np.abs(g)), abs=1e-9)
-        assert when in (0.0, horizon)
-        at_when = gap_now * (1.0 - when / horizon) + gap_end * when / horizon
-        assert abs(at_when) == pytest.approx(closest, abs=1e-9)
