@@ -19,7 +19,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from nearlimit.models import MODEL_INDICES, STANDSTILL_MODELS
 from nearlimit.planning import Plan, PlanRequest, WarmStartedPlanner
 
 logger = logging.getLogger(__name__)
@@ -30,50 +29,6 @@ FURTHER_SOLVES = 3  # solves of the same request after the obstacle-free guess, 
 # guess that drives through the obstacle it is not. Measured on random:23 at mu 0.7 (nlp
 # stopped 9.3 m before an obstacle in a curve): cost 153 611 after the first solve, 875 after
 # the second, 803 after the third (IPOPT: 778; standing still: 1221).
-
-
-MOVING_SPEED = 0.05  # m/s, a plan's stage slower than this stands (random-moving:50 at mu 0.7:
-# the plans of a car stopped before an obstacle stood at 1e-15 m/s for one stage, then moved)
-
-
-def started_now(plan: Plan) -> Plan | None:
-    """``plan`` without its standing start, or None when it has none.
-
-    A plan from a standing car that stands for its first stages (speeds below MOVING_SPEED)
-    and moves later is a fixed point of replanning: the car drives its first replan period,
-    which stands, and the next request, from the same state, stands first again (measured on
-    random-moving:50 at mu 0.7: every plan from t = 12 s to the stall at 16 s stood for its
-    first 0.2 s, then accelerated to 5 m/s within the horizon). In the planning models nothing
-    moves at zero speed (the course and position rates are proportional to v), so the state
-    at the first moving stage is the request's own, and the same motion can start at once: the
-    plan from that stage on, started at its first time (the request's), its last stages continued at the last
-    speed along the last heading with zero controls. Only for the models whose speed is the
-    whole motion's (:data:`nearlimit.models.STANDSTILL_MODELS`; eq. (7)'s body turns at rest).
-    """
-    if plan.model not in STANDSTILL_MODELS or not plan.success or plan.fallback:
-        return None
-    moving = np.flatnonzero(plan.speed >= MOVING_SPEED)
-    if moving.size == 0 or moving[0] < 2:
-        return None
-    cut = int(moving[0]) - 1  # the standing stages cut
-    held = (plan.t[1] - plan.t[0]) * np.arange(1, cut + 1)  # s, the tail's times after the plan's end
-    direction = np.array([np.cos(plan.heading[-1]), np.sin(plan.heading[-1])])
-    index = MODEL_INDICES[plan.model]
-    tail_states = np.repeat(plan.states[-1:], cut, axis=0)
-    tail_xy = plan.xy[-1] + (held * plan.speed[-1])[:, None] * direction
-    tail_states[:, index.x], tail_states[:, index.y] = tail_xy[:, 0], tail_xy[:, 1]
-    tail_states[:, index.s] = plan.states[-1, index.s] + held * plan.speed[-1]
-    return replace(
-        plan,
-        xy=np.concatenate([plan.xy[cut:], tail_xy]),
-        heading=np.concatenate([plan.heading[cut:], np.full(cut, plan.heading[-1])]),
-        speed=np.concatenate([plan.speed[cut:], np.full(cut, plan.speed[-1])]),
-        accel=np.concatenate([plan.accel[cut:], np.zeros(cut)]),
-        sigma=np.concatenate([plan.sigma[cut:], plan.sigma[-1] + held * plan.speed[-1]]),
-        states=np.concatenate([plan.states[cut:], tail_states]),
-        controls=np.concatenate([plan.controls[cut:], np.zeros((cut, plan.controls.shape[1]))]),
-        message="started now: its standing stages cut",
-    )
 
 
 def without_obstacles(request: PlanRequest) -> PlanRequest:

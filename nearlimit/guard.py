@@ -42,7 +42,7 @@ import numpy as np
 
 from nearlimit.car import CarGeometry
 from nearlimit.emergency import swerving_brakes
-from nearlimit.escape import from_obstacle_free_guess, started_now
+from nearlimit.escape import from_obstacle_free_guess
 from nearlimit.fallback import grip_braking_plan
 from nearlimit.obstacles import moved
 from nearlimit.path import ReferencePath
@@ -156,7 +156,8 @@ class SafetyGuard:
         first = self.planner.plan(request)
         verdict = self.check(first, request)
         if verdict.safe:
-            return self._passed(first, request)
+            self._last_safe, self._last_emergency = first, None
+            return first
         rejected = [(first, verdict.reason)]
         best: tuple[tuple[int, float], Plan, object] | None = None
         self.planner.restore(before)
@@ -172,7 +173,8 @@ class SafetyGuard:
         if best is not None:
             _, plan, state = best
             self.planner.restore(state)
-            return self._passed(replace(plan, rejected=tuple(rejected)), request)
+            self._last_safe, self._last_emergency = plan, None
+            return replace(plan, rejected=tuple(rejected))
         self.planner.restore(before)
         emergency = self.emergency_plan(request)
         self._last_emergency = emergency
@@ -183,15 +185,6 @@ class SafetyGuard:
             rejected[0][1],
         )
         return replace(emergency, rejected=tuple(rejected))
-
-    def _passed(self, plan: Plan, request: PlanRequest) -> Plan:
-        """The plan returned of one that passed: started now when it stands first and the
-        started plan passes too (:func:`nearlimit.escape.started_now`), else itself."""
-        started = started_now(plan)
-        if started is not None and self.check(started, request).safe:
-            plan = started
-        self._last_safe, self._last_emergency = plan, None
-        return plan
 
     def emergency_plan(self, request: PlanRequest) -> Plan:
         """Hardest braking (module docstring), in this order of preference: braking along the
