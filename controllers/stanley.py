@@ -48,8 +48,10 @@ from sim.vehicle import VehicleParams
 logger = logging.getLogger(__name__)
 
 _MIN_STEP = 0.05  # m, plan points closer than this to the previous one are dropped
-_LEAD_IN = 5.0  # m, the curve is continued straight behind the plan's start and past its end
+_LEAD_IN = 5.0  # m, the curve is continued this far behind the plan's start and past its end
 _MAX_LENGTH = 1000.0  # m, a longer plan is not a plan (3 s at 80 m/s is 240 m)
+_LEAD_CURVATURE = 0.25  # 1/m, bound on the lead-ins' curvature (about the car's tightest
+# turn, tan(0.6 rad) / 2.58 m: three plan points closer together can be jitter)
 
 
 @dataclass(frozen=True)
@@ -135,8 +137,8 @@ def plan_curve(plan: Plan) -> ReferencePath:
     """The plan's positions as a smooth path (a smoothing cubic spline, about 1 cm RMS: with
     1 mm the spline follows the MPC plans' wiggles into the curvature feed-forward and the
     double-integrator planner's lateral error on the paper's lap grew from 0.08 to 0.14 m),
-    continued straight for 5 m behind its start and past its end so a car slightly behind
-    the plan still projects on it. A plan that hardly moves, or is longer than 1 km (a broken
+    continued for 5 m behind its start and past its end (:func:`_lead_in`) so a car slightly
+    behind the plan still projects on it. A plan that hardly moves, or is longer than 1 km (a broken
     plan: sampling it every 0.1 m would not fit in memory), becomes a straight line along its
     initial heading."""
     xy = np.asarray(plan.xy, dtype=float)
@@ -149,11 +151,10 @@ def plan_curve(plan: Plan) -> ReferencePath:
     if not np.isfinite(length) or length > _MAX_LENGTH:
         logger.warning("plan curve: the plan is %.0f m long; tracking a straight line", length)
     elif len(points) >= 3:
-        first = points[1] - points[0]
-        last = points[-1] - points[-2]
-        first, last = first / np.linalg.norm(first), last / np.linalg.norm(last)
-        lead = np.linspace(_LEAD_IN, 0.0, 4, endpoint=False)[:, None]  # 5, 3.75, 2.5, 1.25 m
-        points = np.vstack([points[0] - lead * first, points, points[-1] + lead[::-1] * last])
+        lead = np.linspace(_LEAD_IN, 0.0, 4, endpoint=False)  # 5, 3.75, 2.5, 1.25 m
+        behind = _lead_in(points[2::-1], lead)
+        ahead = _lead_in(points[-3:], lead[::-1])
+        points = np.vstack([behind, points, ahead])
         try:
             return ReferencePath.from_points(points, spacing=0.1)
         except PathError as err:
@@ -162,6 +163,26 @@ def plan_curve(plan: Plan) -> ReferencePath:
     direction = np.array([np.cos(heading), np.sin(heading)])
     line = xy[0] + np.outer(np.linspace(-_LEAD_IN, 2 * _LEAD_IN, 4), direction)
     return ReferencePath.from_points(line, smoothing=0.0, spacing=0.1)
+
+
+def _lead_in(three: np.ndarray, distances: np.ndarray) -> np.ndarray:
+    """(n, 2) m: points ``distances`` (n,) m beyond the last of ``three`` (3, 2) plan points,
+    on the circle through the three (its curvature bounded by ``_LEAD_CURVATURE``), continuing
+    their direction. Continued straight, the lead-in behind a plan in a curve pulled the
+    smoothing spline's curvature at the car (about 1.2 m into the plan) to 0.02-0.035 1/m on
+    an arc of 0.05 1/m, and the curvature feed-forward with it (docs/design.md pitfall 43)."""
+    first, second = three[1] - three[0], three[2] - three[1]
+    chords = np.hypot(*first), np.hypot(*second), np.hypot(*(three[2] - three[0]))
+    cross = first[0] * second[1] - first[1] * second[0]
+    kappa = float(np.clip(2 * cross / np.prod(chords), -_LEAD_CURVATURE, _LEAD_CURVATURE))
+    half_turn = np.arcsin(np.clip(0.5 * kappa * chords[1], -1.0, 1.0))  # chord to tangent
+    heading = np.arctan2(second[1], second[0]) + half_turn
+    tangent = np.array([np.cos(heading), np.sin(heading)])
+    normal = np.array([-tangent[1], tangent[0]])
+    turn = kappa * distances
+    along = distances * np.sinc(turn / np.pi)  # sin(kappa d) / kappa
+    across = 0.5 * turn * distances * np.sinc(turn / (2 * np.pi)) ** 2  # (1 - cos(kappa d)) / kappa
+    return three[2] + np.outer(along, tangent) + np.outer(across, normal)
 
 
 class StanleyController(LowLevelController):

@@ -6,7 +6,8 @@
   s_dot = v.
 - :func:`point_mass`: the double integrator written in the frame of its own velocity, so
   that the envelope bounds the acceleration of the motion itself (docs/design.md,
-  pitfall 29), plus s_dot = v.
+  pitfall 29), plus s_dot = v; :func:`point_mass_step`, its discrete step (the explicit
+  midpoint rule, docs/design.md pitfall 43).
 
 Both return a list-free 1-d result: a numpy array for numpy input, a CasADi column for
 symbolic input (via :func:`numerics.symbolic.vertcat`); CasADi must be in its numpy mode
@@ -108,6 +109,28 @@ def point_mass(state, control):
         control[PMU.TANGENTIAL],
         speed,
     )
+
+
+def point_mass_step(state, control, step: float):
+    """x_{k+1} of the point mass after ``step`` s under the held control: the explicit
+    midpoint rule x_k + h f(x_k + (h/2) f(x_k, u_k), u_k) with f = :func:`point_mass`
+    (docs/design.md pitfall 43). The explicit-Euler step of eq. (11b) moves the position along
+    the course at the step's start, so a plan holding a curve of radius R at v leaves it by
+    (h v)^2 / (2 R) per step (0.15 m at 12 m/s on R = 20 m, h = 0.2 s); the midpoint step's
+    positions lie on the motion to O(h^3). state (5,) or (5, K) (numpy) or a CasADi column;
+    control (2,) or (2, K)."""
+    return state + point_mass_increment(state, control, step)
+
+
+def point_mass_increment(state, control, step: float):
+    """x_{k+1} - x_k of :func:`point_mass_step`, h f(x_k + (h/2) f(x_k, u_k), u_k)."""
+    half = state + 0.5 * step * _shaped(point_mass(state, control), state)
+    return step * _shaped(point_mass(half, control), state)
+
+
+def _shaped(derivative, state):
+    """A model's 1-d derivative in the shape of ``state`` (numpy), as it is for symbols."""
+    return np.reshape(derivative, np.shape(state)) if isinstance(state, np.ndarray) else derivative
 
 
 @dataclass(frozen=True)

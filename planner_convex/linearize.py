@@ -3,8 +3,9 @@
 - :class:`ConvexModel`: what the subproblem needs to know of a planning model, for the
   double integrator of eq. (7) (:data:`DOUBLE_INTEGRATOR`) and the point mass in its velocity
   frame (:data:`POINT_MASS`, :func:`nearlimit.models.point_mass`).
-- :func:`euler_jacobians`: the explicit-Euler step of the model, eq. (11b),
-  x+ = x + h f(x, u), as x+ ~ A x + B u + c around (x_bar, u_bar).
+- :func:`euler_jacobians`: the model's discrete step, x+ ~ A x + B u + c around
+  (x_bar, u_bar): the explicit-Euler step of eq. (11b), x+ = x + h f(x, u), for the double
+  integrator, the midpoint step for the point mass (:func:`nearlimit.models.point_mass_step`).
 - :func:`reference_lines`: p(s) ~ a + b s around s_bar, for p_X and p_Y.
 - :func:`parabola_planes`: p_o(X, Y) ~ g0 + gx X + gy Y around (X_bar, Y_bar). The parabola is
   a concave function of position (p_o = eta_v - side eta - a xi^2 with a > 0), so its tangent
@@ -29,6 +30,7 @@ from nearlimit.models import (
     ModelIndices,
     double_integrator,
     point_mass,
+    point_mass_increment,
 )
 from nearlimit.planning import DI, PlanRequest
 
@@ -47,7 +49,15 @@ POINT_MASS_STATE_ENTRIES = (
     (PM.COURSE, PM.V),
     (PM.S, PM.V),
 )  # fmt: skip
-POINT_MASS_CONTROL_ENTRIES = ((PM.V, PMU.TANGENTIAL), (PM.COURSE, PMU.NORMAL))
+# The point mass's midpoint step: the position, course and arc length see the half step's
+# controls too.
+POINT_MASS_CONTROL_ENTRIES = (
+    (PM.X, PMU.TANGENTIAL), (PM.X, PMU.NORMAL),
+    (PM.Y, PMU.TANGENTIAL), (PM.Y, PMU.NORMAL),
+    (PM.COURSE, PMU.TANGENTIAL), (PM.COURSE, PMU.NORMAL),
+    (PM.V, PMU.TANGENTIAL),
+    (PM.S, PMU.TANGENTIAL),
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -100,7 +110,7 @@ def euler_jacobians(
         A, B = _double_integrator_jacobians(x, step, gamma)
     c = (
         x
-        + step * stage_derivatives(x, controls, gamma, model)
+        + stage_increments(x, controls, step, gamma, model)
         - np.einsum("kij,kj->ki", A, x)
         - np.einsum("kij,kj->ki", B, controls)
     )
@@ -131,25 +141,53 @@ def _double_integrator_jacobians(x: np.ndarray, step: float, gamma: float):
 
 
 def _point_mass_jacobians(x: np.ndarray, controls: np.ndarray, step: float):
-    """(A, B) of the point mass's Euler step at states x (K, 5) under controls (K, 2)."""
-    steps = len(x)
+    """(A, B) of the point mass's midpoint step at states x (K, 5) under controls (K, 2):
+    with the half step's course chi_m = chi + (h/2) a_n g(v) and speed v_m = v + (h/2) a_t,
+    g(v) = v / (v^2 + v_f^2), the step is X+ = X + h v_m cos chi_m, Y+ = Y + h v_m sin chi_m,
+    chi+ = chi + h a_n g(v_m), v+ = v + h a_t, s+ = s + h v_m."""
+    steps, half = len(x), 0.5 * step
     course, speed = x[:, PM.COURSE], x[:, PM.V]
-    cs, sn = np.cos(course), np.sin(course)
+    tangential, normal = controls[:, PMU.TANGENTIAL], controls[:, PMU.NORMAL]
     floor = TURNING_SPEED_FLOOR**2
-    denominator = speed * speed + floor
+
+    def turning(v):  # g(v) and g'(v)
+        denominator = v * v + floor
+        return v / denominator, (floor - v * v) / denominator**2
+
+    gain, gain_slope = turning(speed)
+    mid_course = course + half * normal * gain
+    mid_speed = speed + half * tangential
+    mid_gain, mid_gain_slope = turning(mid_speed)
+    cs, sn = np.cos(mid_course), np.sin(mid_course)
+    course_by_speed = half * normal * gain_slope  # d chi_m / d v
     A = np.tile(np.eye(5), (steps, 1, 1))
-    A[:, PM.X, PM.COURSE] = -step * speed * sn
-    A[:, PM.X, PM.V] = step * cs
-    A[:, PM.Y, PM.COURSE] = step * speed * cs
-    A[:, PM.Y, PM.V] = step * sn
-    A[:, PM.COURSE, PM.V] = (
-        step * controls[:, PMU.NORMAL] * (floor - speed * speed) / denominator**2
-    )
-    A[:, PM.S, PM.V] = step
     B = np.zeros((steps, 5, 2))
+    for row, along, across in ((PM.X, cs, -sn), (PM.Y, sn, cs)):
+        A[:, row, PM.COURSE] = step * mid_speed * across
+        A[:, row, PM.V] = step * (along + mid_speed * across * course_by_speed)
+        B[:, row, PMU.TANGENTIAL] = step * half * along
+        B[:, row, PMU.NORMAL] = step * mid_speed * across * half * gain
+    A[:, PM.COURSE, PM.V] = step * normal * mid_gain_slope
+    A[:, PM.S, PM.V] = step
+    B[:, PM.COURSE, PMU.TANGENTIAL] = step * normal * mid_gain_slope * half
+    B[:, PM.COURSE, PMU.NORMAL] = step * mid_gain
     B[:, PM.V, PMU.TANGENTIAL] = step
-    B[:, PM.COURSE, PMU.NORMAL] = step * speed / denominator
+    B[:, PM.S, PMU.TANGENTIAL] = step * half
     return A, B
+
+
+def stage_increments(
+    states: np.ndarray,
+    controls: np.ndarray,
+    step: float,
+    gamma: float,
+    model: ConvexModel = DOUBLE_INTEGRATOR,
+) -> np.ndarray:
+    """(K, n): x_{k+1} - x_k of the model's discrete step at each of states (K, n) under
+    controls (K, 2): h f for the double integrator, the midpoint step for the point mass."""
+    if model.name == "point-mass":
+        return point_mass_increment(states.T, controls.T, step).T
+    return step * stage_derivatives(states, controls, gamma, model)
 
 
 def stage_derivatives(
@@ -174,11 +212,11 @@ def rollout(
     gamma: float,
     model: ConvexModel = DOUBLE_INTEGRATOR,
 ) -> np.ndarray:
-    """States (K+1, n) of the nonlinear Euler steps x_{k+1} = x_k + h f(x_k, u_k) from x0
-    under controls (K, 2).
+    """States (K+1, n) of the model's nonlinear steps x_{k+1} = x_k + d(x_k, u_k) from x0
+    under controls (K, 2) (d: :func:`stage_increments`).
 
     A fixed-point pass over the whole trajectory at a time: the states become x0 followed by
-    the running sums of h f(x_k, u_k), the model evaluated on all stages at once, until they
+    the running sums of d(x_k, u_k), the model evaluated on all stages at once, until they
     no longer change. The running sums add in the order of the step-by-step recursion, so
     the fixed point is that recursion's result exactly; pass p makes the first p steps exact
     (at most K + 1 passes). f_2di reads psi, v_x, v_y and v_psi only, which the controls
@@ -187,9 +225,9 @@ def rollout(
     few."""
     steps = controls.shape[0]
     states = np.tile(np.asarray(x0, dtype=float), (steps + 1, 1))
-    terms = states.copy()  # x0, then the steps h f(x_k, u_k)
+    terms = states.copy()  # x0, then the increments d(x_k, u_k)
     for _ in range(steps + 1):
-        terms[1:] = step * stage_derivatives(states[:-1], controls, gamma, model)
+        terms[1:] = stage_increments(states[:-1], controls, step, gamma, model)
         new = np.cumsum(terms, axis=0)
         if np.array_equal(new, states):
             break

@@ -3,7 +3,8 @@ the whole NLP built from them.
 
 Single shooting: the decision variables are the controls u_k and the obstacle slacks
 O_tol_k (k = 0..K-1); the states follow from x(t0) (eq. 11c) by the explicit-Euler steps
-of eq. (11b), x_{k+1} = x_k + h f(x_k, u_k), as expressions of the controls, so the
+of eq. (11b), x_{k+1} = x_k + h f(x_k, u_k) (the point mass: its midpoint step,
+:func:`nearlimit.models.point_mass_step`), as expressions of the controls, so the
 dynamics hold exactly by construction. This is the condensed form ACADO solves (the
 paper's setup): 3 variables per stage instead of 10. Constraints per stage (blocks): the
 envelope on u_k (eqs. 11d-11g: ellipse and polygon as inequalities, the a_min/a_max and
@@ -58,7 +59,7 @@ from nearlimit.models import (
     double_integrator,
     kinematic_bicycle,
     model_state,
-    point_mass,
+    point_mass_step,
 )
 from nearlimit.planning import PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
@@ -126,13 +127,14 @@ def envelope_accelerations(model: Model, x_next, control, step, cg_to_front, cg_
 
 
 def next_state(model: Model, state, control, step, gamma, cg_to_front, cg_to_rear):
-    """x_{k+1} = x_k + h f(x_k, u_k), the explicit-Euler step of eq. (11b), h = ``step`` s
-    (symbols, CasADi in its numpy mode; the constants may be symbols too): the double
-    integrator with gamma (rad/m), the point mass, or the bicycle with l_f, l_r (m)."""
+    """x_{k+1} from x_k under u_k, h = ``step`` s (symbols, CasADi in its numpy mode; the
+    constants may be symbols too): the explicit-Euler step of eq. (11b),
+    x_k + h f(x_k, u_k), for the double integrator with gamma (rad/m) and the bicycle with
+    l_f, l_r (m); the point mass's midpoint step (:func:`nearlimit.models.point_mass_step`)."""
     if model == "double-integrator":
         return state + step * double_integrator(state, control, gamma)
     if model == "point-mass":
-        return state + step * point_mass(state, control)
+        return point_mass_step(state, control, step)
     return state + step * kinematic_bicycle(state, control, cg_to_front, cg_to_rear)
 
 

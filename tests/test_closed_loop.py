@@ -158,9 +158,9 @@ LAP_RATIO_ABS = 0.005
 
 @pytest.mark.parametrize(
     ("planner", "controller", "rms", "max_error", "lap_ratio"),
-    [("nlp", "stanley", 0.041, 0.080, 1.034), ("kinematic", "stanley", 0.048, 0.091, 1.032),
-     ("nlp-converged", "stanley", 0.041, 0.080, 1.034), ("scp", "stanley", 0.038, 0.078, 1.034),
-     ("nlp", "paper", 0.119, 0.276, 1.036)],
+    [("nlp", "stanley", 0.029, 0.058, 1.032), ("kinematic", "stanley", 0.029, 0.057, 1.035),
+     ("nlp-converged", "stanley", 0.029, 0.058, 1.032), ("scp", "stanley", 0.031, 0.069, 1.032),
+     ("nlp", "paper", 0.145, 0.358, 1.038)],
 )  # fmt: skip
 def test_short_closed_loop_finishes_with_every_summary_field(
     tmp_path, planner, controller, rms, max_error, lap_ratio
@@ -191,8 +191,8 @@ def test_short_closed_loop_finishes_with_every_summary_field(
 # README "Closed loop", `nearlimit compare paper-lap` (the ablation table's last rows give
 # the lap ratios to three digits; the safety guard changes nothing on the clear lap).
 README_PAPER_LAP = {
-    "nlp": {"lap_s": 36.1, "lap_ratio": 1.056, "rms": 0.072, "max_error": 0.191},
-    "qss-tracker": {"lap_s": 35.9, "lap_ratio": 1.050, "rms": 0.035, "max_error": 0.091},
+    "nlp": {"lap_s": 36.1, "lap_ratio": 1.056, "rms": 0.037, "max_error": 0.148},
+    "qss-tracker": {"lap_s": 35.9, "lap_ratio": 1.050, "rms": 0.032, "max_error": 0.104},
 }
 README_QSS_LAP_S = 34.2
 README_NLP_OVER_QSS_TRACKER = 1.006

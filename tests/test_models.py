@@ -15,6 +15,7 @@ from nearlimit.models import (
     double_integrator,
     kinematic_bicycle,
     point_mass,
+    point_mass_step,
 )
 from nearlimit.planning import DI
 from numerics.integrate import euler_step, rk4_step
@@ -108,6 +109,34 @@ def test_point_mass_circles_at_the_radius_its_normal_acceleration_gives(speed, n
     assert x[PM.Y] == pytest.approx(np.sign(normal) * 2 * radius, rel=1e-6)
     assert x[PM.COURSE] == pytest.approx(np.sign(normal) * np.pi, rel=1e-6)
     assert x[PM.S] == pytest.approx(np.pi * radius, rel=1e-9)
+
+
+def test_point_mass_midpoint_steps_stay_on_the_circle_the_euler_steps_leave():
+    """A 3 s plan on R = 20 m at 12.5 m/s, h = 0.2 s: each midpoint step moves along the
+    chord's own direction, so its points stay within 2.5 cm of the circle (each chord is
+    R (omega h)^3 / 24 too long); the Euler steps of eq. (11b) move along the course at the
+    step's start and end 1.2 m outside it. The course and the arc length are exact."""
+    speed, normal, step = 12.5, 7.8, 0.2
+    radius = (speed**2 + TURNING_SPEED_FLOOR**2) / normal
+    midpoint = euler = np.array([0.0, 0.0, 0.0, speed, 0.0])
+    for _ in range(15):
+        midpoint = point_mass_step(midpoint, np.array([0.0, normal]), step)
+        euler = euler + step * point_mass(euler, np.array([0.0, normal]))
+    assert np.hypot(midpoint[PM.X], midpoint[PM.Y] - radius) - radius == pytest.approx(0, abs=0.025)
+    assert np.hypot(euler[PM.X], euler[PM.Y] - radius) - radius > 1.0
+    assert midpoint[PM.COURSE] == pytest.approx(3.0 * speed / radius, rel=1e-12)
+    assert midpoint[PM.S] == pytest.approx(3.0 * speed, rel=1e-12)
+
+
+def test_point_mass_midpoint_step_is_second_order():
+    """Halving h quarters the one-step error against RK4 at 1 ms (an independent integrator),
+    accelerating and turning from near the turning floor's speed."""
+    state, control = np.array([1.0, -2.0, 0.3, 3.0, 0.0]), np.array([2.0, 6.0])
+    errors = []
+    for step in (0.2, 0.1):
+        exact = _integrate(point_mass, state, control, step, 0.001)
+        errors.append(np.max(np.abs(point_mass_step(state, control, step) - exact)))
+    assert errors[0] / errors[1] == pytest.approx(8.0, rel=0.15)  # local error O(h^3)
 
 
 def test_point_mass_accelerates_along_its_course():

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import prepare_request
-from nearlimit.models import PM, double_integrator, point_mass
+from nearlimit.models import PM, double_integrator, point_mass_step
 from nearlimit.obstacles import CircleObstacle, bounding_parabola, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from nearlimit.plan_acceleration import planned_acceleration
@@ -157,9 +157,9 @@ def test_euler_jacobians_are_the_model_linearized(model):
     states = rollout(np.array(start[model]), controls, 0.2, ENV.gamma, model)
     A, B, c = euler_jacobians(states, controls, 0.2, ENV.gamma, model)
 
-    def euler(x, u):
+    def next_state(x, u):
         if model is POINT_MASS:
-            return x + 0.2 * point_mass(x, u)
+            return point_mass_step(x, u, 0.2)
         return x + 0.2 * double_integrator(x, u, ENV.gamma)
 
     n = model.nx
@@ -167,11 +167,11 @@ def test_euler_jacobians_are_the_model_linearized(model):
         x, u = states[k], controls[k]
         for j, e in enumerate(np.eye(n) * 1e-6):
             np.testing.assert_allclose(
-                A[k][:, j], (euler(x + e, u) - euler(x - e, u)) / 2e-6, atol=1e-7
+                A[k][:, j], (next_state(x + e, u) - next_state(x - e, u)) / 2e-6, atol=1e-7
             )
         for j, e in enumerate(np.eye(2) * 1e-6):
             np.testing.assert_allclose(
-                B[k][:, j], (euler(x, u + e) - euler(x, u - e)) / 2e-6, atol=1e-7
+                B[k][:, j], (next_state(x, u + e) - next_state(x, u - e)) / 2e-6, atol=1e-7
             )
         np.testing.assert_allclose(A[k] @ x + B[k] @ u + c[k], states[k + 1], atol=1e-9)
     outside_A = np.ones((n, n), bool) & ~np.eye(n, dtype=bool)
@@ -197,19 +197,19 @@ paths = st.one_of(
 def test_plans_satisfy_the_convex_constraints_and_the_dynamics(scp, path, share, speed, offset):
     request = _request(path, share * path.length, speed, offset)
     _planned_within_envelope_and_dynamics(
-        scp, request, lambda x, u: double_integrator(x, u, ENV.gamma)
+        scp, request, lambda x, u, h: x + h * double_integrator(x, u, ENV.gamma)
     )
 
 
-def _planned_within_envelope_and_dynamics(planner, request, derivative):
+def _planned_within_envelope_and_dynamics(planner, request, next_state):
     """``planner``'s plan for ``request`` (reset first): successful, inside the envelope, its
-    Euler steps of ``derivative`` (state, control) -> d(state)/dt exact, sigma not falling."""
+    steps ``next_state`` (state, control, h) -> the state h s later exact, sigma not falling."""
     planner.reset()
     plan = planner.plan(request)
     assert plan.success, plan.message
     assert request.envelope.margins(plan.controls, request.v0).min() >= -1e-6
     for k in range(request.steps):
-        step = plan.states[k] + request.step * derivative(plan.states[k], plan.controls[k])
+        step = next_state(plan.states[k], plan.controls[k], request.step)
         assert np.max(np.abs(plan.states[k + 1] - step)) <= 1e-9
     assert np.all(np.diff(plan.sigma) >= -1e-9)
     return plan
@@ -222,10 +222,10 @@ def _planned_within_envelope_and_dynamics(planner, request, derivative):
 def test_point_mass_plans_satisfy_the_envelope_the_dynamics_and_move_within_grip(
     scp_point_mass, path, share, speed, offset
 ):
-    """The point mass's plans: its Euler dynamics exactly, the envelope, never backwards, and
+    """The point mass's plans: its midpoint steps exactly, the envelope, never backwards, and
     positions that accelerate by no more than the envelope's reach (1 % for the chords)."""
     request = _request(path, share * path.length, speed, offset)
-    plan = _planned_within_envelope_and_dynamics(scp_point_mass, request, point_mass)
+    plan = _planned_within_envelope_and_dynamics(scp_point_mass, request, point_mass_step)
     assert plan.states[:, PM.V].min() >= -1e-6
     assert planned_acceleration(plan).max() <= 1.01 * max(ENV.alpha, ENV.beta)
 

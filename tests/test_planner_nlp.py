@@ -13,7 +13,13 @@ from nearlimit.cost import MpcWeights
 from nearlimit.data_files import CACHE_ENV
 from nearlimit.envelope import identified_envelope
 from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
-from nearlimit.models import KB, MODEL_INDICES, double_integrator, kinematic_bicycle, point_mass
+from nearlimit.models import (
+    KB,
+    MODEL_INDICES,
+    double_integrator,
+    kinematic_bicycle,
+    point_mass_step,
+)
 from nearlimit.obstacles import CircleObstacle, footprint_clearance, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 from nearlimit.plan_acceleration import planned_acceleration
@@ -71,12 +77,12 @@ def _check_plan(plan, request, model, tol):
     states, controls = plan.states, plan.controls
     for k in range(request.steps):
         if model == "double-integrator":
-            f = double_integrator(states[k], controls[k], ENV.gamma)
+            step = request.step * double_integrator(states[k], controls[k], ENV.gamma)
         elif model == "point-mass":
-            f = point_mass(states[k], controls[k])
+            step = point_mass_step(states[k], controls[k], request.step) - states[k]
         else:
-            f = kinematic_bicycle(states[k], controls[k], 1.156, 1.423)
-        assert np.max(np.abs(states[k + 1] - states[k] - request.step * f)) <= 1e-6
+            step = request.step * kinematic_bicycle(states[k], controls[k], 1.156, 1.423)
+        assert np.max(np.abs(states[k + 1] - states[k] - step)) <= 1e-6
     assert np.all(np.diff(plan.sigma) >= -1e-9)
     if model in ("double-integrator", "point-mass"):
         assert env.margins(controls, request.v0).min() >= -tol

@@ -96,22 +96,42 @@ def test_the_stanley_target_is_the_projection_of_the_cog_on_the_plan():
     assert out.lateral_error == pytest.approx(0.4, abs=0.05)
 
 
-def test_plan_curve_passes_through_the_plan_and_continues_behind_it():
+def test_plan_curve_passes_through_the_plan_and_continues_its_circle_behind_it():
     plan = _circle_plan(30.0, 10.0, duration=3.0)
     curve = plan_curve(plan)
     s, offset = curve.project(plan.xy)
-    # Within 1 cm inside, 2.5 cm at the ends, where the straight lead-in joins the circle.
-    assert np.max(np.abs(offset[3:-3])) < 0.01 and np.max(np.abs(offset)) < 0.025
+    # Within 1.5 cm of the plan's points (the smoothing), the ends included: the lead-ins
+    # continue the circle.
+    assert np.max(np.abs(offset)) < 0.015
     assert np.all(np.diff(s) > 0)
-    assert curve.curvature_at(s[len(s) // 2]) == pytest.approx(
-        1 / 30, rel=0.05
-    )  # smoothing: -3.5 %
-    # A car 2 m behind the plan's start still projects on the curve, on its lead-in, which
-    # continues the first chord (turned by half the chord's angle from the circle's tangent).
-    chord_angle = np.arctan2(*(plan.xy[1] - plan.xy[0])[::-1])
-    behind_s, behind_offset = curve.project(np.array([-2.0, 0.1]))
-    expected = 0.1 * np.cos(chord_angle) + 2.0 * np.sin(chord_angle)
-    assert 0 < behind_s < s[0] and behind_offset == pytest.approx(expected, abs=0.01)
+    assert curve.curvature_at(s[len(s) // 2]) == pytest.approx(1 / 30, rel=0.05)
+    # A car 2 m behind the plan's start, 0.1 m inside the circle, still projects on the
+    # curve, on its lead-in, at its own offset from the circle.
+    behind = -2.0 / 30
+    point = (30.0 - 0.1) * np.array([np.sin(behind), -np.cos(behind)]) + [0.0, 30.0]
+    behind_s, behind_offset = curve.project(point)
+    assert 0 < behind_s < s[0] and behind_offset == pytest.approx(0.1, abs=0.01)
+
+
+@pytest.mark.parametrize(("radius", "speed"), [(20.0, 12.5), (100.0, 28.0), (-40.0, 18.0)])
+def test_plan_curve_has_the_plans_curvature_where_the_car_tracks_it(radius, speed):
+    """The car is about 0.1 s into its plan when it tracks it (replanning every 0.1 s): there
+    the curve's curvature, the feed-forward's input, is the circle's within 7 % (the
+    smoothing spline's own error). Continued straight behind the plan's start, it was 5-67 %
+    of the circle's at the plan's start and 0.1 s in (docs/design.md pitfall 43)."""
+    t = np.arange(16) * 0.2
+    angle = speed * t / radius
+    plan = replace(
+        _circle_plan(abs(radius), speed, duration=3.0),
+        t=t, xy=np.column_stack([radius * np.sin(angle), radius * (1 - np.cos(angle))]),
+        heading=angle, speed=np.full(16, speed), accel=np.zeros(15), sigma=speed * t,
+        states=np.zeros((16, 0)), controls=np.zeros((15, 0)),
+    )  # fmt: skip
+    curve = plan_curve(plan)
+    start, _ = curve.project(plan.xy[0])
+    for ahead in (0.0, 0.1):  # s of travel into the plan
+        kappa = curve.curvature_at(start + ahead * speed)
+        assert kappa == pytest.approx(1 / radius, rel=0.07)
 
 
 def test_a_plan_that_does_not_move_is_tracked_as_a_line_along_its_heading():
