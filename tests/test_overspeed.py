@@ -9,6 +9,8 @@ for it with braking at the whole envelope later. The overspeed term more than ha
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -65,9 +67,10 @@ def test_the_overspeed_cost_is_the_squared_excess_over_the_targets(kind):
     """The term each planner reports is w_over sum_k max(v_k - target_k, 0)^2 of its own
     plan, computed here from the plan's speeds and targets: planner_nlp's targets are fixed
     at its guess's arc lengths for the solve (``Plan.speed_target``), planner_convex reports
-    the nonlinear cost with the targets at the plan's own arc lengths."""
+    the nonlinear cost with the targets at the plan's own arc lengths. The targets are capped
+    at 12 m/s, 4 m/s below the car's speed, so that the plans overshoot them."""
     weights = MpcWeights()
-    request = _approach_request()
+    request = replace(_approach_request(), speed_target_cap=12.0)
     planner = _planner(kind, weights.overspeed)
     plan = planner.plan(request)
     factor = planner.settings.stage_speed_factor
