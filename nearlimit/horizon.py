@@ -38,11 +38,21 @@ from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
 from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline_uniform
-from nearlimit.swerve import SWERVE_SHARE, closing_speed, swerve_parabola, swerve_zones
+from nearlimit.swerve import (
+    SWERVE_BRAKING_SHARE,
+    SWERVE_SHARE,
+    closing_speed,
+    swerve_parabola,
+    swerve_zones,
+)
 from numerics.constants import GRAVITY
 
 _KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(beta / 1e-6))
-STAGE_BRAKING_SHARE = 0.65  # share of |a_min(v)| the per-stage speed targets brake at (pitfall 4)
+STAGE_BRAKING_SHARE = (
+    0.9  # share of |a_min(v)| the per-stage speed targets brake at (pitfalls 4, 43)
+)
+STAGE_SPEED_FACTOR = 1.0  # share of sqrt(a_lat / kappa) the MPCs' per-stage targets allow
+# (pitfall 43: 0.95 before the plans were driven on their own curve)
 
 
 @dataclass(frozen=True)
@@ -227,10 +237,13 @@ def stage_speed_profile(
     :func:`stage_speed_bounds` interpolates (see there); computed once per request. Where the
     car may be swerving around an obstacle (:func:`nearlimit.swerve.swerve_zones`) the swerve
     and the curve share the grip: the lateral limit there leaves the swerve its
-    ``SWERVE_SHARE`` of the envelope's lateral semi-axis, sqrt((1 - share) a_lat / |kappa|)."""
-    grip = np.where(swerve_zones(request, SWERVE_SHARE), np.sqrt(1.0 - SWERVE_SHARE), 1.0)
+    ``SWERVE_SHARE`` of the envelope's lateral semi-axis, sqrt((1 - share) a_lat / |kappa|),
+    and the targets brake at no more than ``SWERVE_BRAKING_SHARE`` of a_min(v)."""
+    zones = swerve_zones(request, SWERVE_SHARE)
+    grip = np.where(zones, np.sqrt(1.0 - SWERVE_SHARE), 1.0)
     limit = speed_factor * grip * request.speed_limit
-    return limited_speeds(request.speed_limit_sigma, limit, request.envelope, np.inf, braking_share)
+    braking = np.where(zones, min(braking_share, SWERVE_BRAKING_SHARE), braking_share)
+    return limited_speeds(request.speed_limit_sigma, limit, request.envelope, np.inf, braking)
 
 
 def stage_speed_bounds(

@@ -83,13 +83,14 @@ def limited_speeds(
     lateral_limit: np.ndarray,
     envelope: AccelerationEnvelope,
     start_speed: float,
-    braking_share: float = 1.0,
+    braking_share: float | np.ndarray = 1.0,
 ) -> np.ndarray:
     """The forward and backward passes of the module docstring on samples ``s`` (n,) m with
     the lateral speed limit ``lateral_limit`` (n,) m/s = sqrt(beta / |kappa|): the speeds (n,),
-    m/s. Braking uses ``braking_share`` of a_min(v)."""
+    m/s. Braking uses ``braking_share`` (one, or (n,): one per sample) of a_min(v)."""
 
     limit = np.asarray(lateral_limit, dtype=float).tolist()
+    shares = np.broadcast_to(np.asarray(braking_share, dtype=float), np.shape(s)).tolist()
 
     room_lines = envelope.tangential_room_lines()
     alpha, beta = envelope.alpha, envelope.beta
@@ -105,7 +106,7 @@ def limited_speeds(
         s,
         lateral_limit,
         lambda i, v: available(i, v, envelope.a_max, 1.0, 0),
-        lambda i, v: available(i, v, envelope.a_min, braking_share, 1),
+        lambda i, v: available(i, v, envelope.a_min, shares[i], 1),
         start_speed,
     )
 

@@ -34,7 +34,12 @@ from nearlimit.car import CarGeometry
 from nearlimit.corridor import ROAD_MARGIN, corridor_inset, road_corridor
 from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
-from nearlimit.horizon import HorizonConfig, stage_speed_bounds, stage_speed_profile
+from nearlimit.horizon import (
+    STAGE_SPEED_FACTOR,
+    HorizonConfig,
+    stage_speed_bounds,
+    stage_speed_profile,
+)
 from nearlimit.models import model_state
 from nearlimit.planning import Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
@@ -65,7 +70,7 @@ class ScpSettings:
     obstacle_slots: int = 4
     obstacle_window: float = 15.0  # m, as planner_nlp
     stage_speed_bounds: bool = True  # per-stage v_max from the path's curvature, as planner_nlp
-    stage_speed_factor: float = 0.95  # share of sqrt(a_lat / kappa) they allow, as planner_nlp
+    stage_speed_factor: float = STAGE_SPEED_FACTOR  # share of sqrt(a_lat / kappa) they allow
     weights: MpcWeights = field(default_factory=MpcWeights)  # eq. (13), as planner_nlp
     car: CarGeometry = field(default_factory=CarGeometry)  # its half width sets the corridor
     road_margin: float = ROAD_MARGIN  # m, the CoG corridor keeps this beyond the car's half width

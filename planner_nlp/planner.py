@@ -25,7 +25,7 @@ from nearlimit.car import CarGeometry
 from nearlimit.corridor import ROAD_MARGIN, corridor_inset
 from nearlimit.cost import MpcWeights
 from nearlimit.fallback import fallback_plan
-from nearlimit.horizon import HorizonConfig, stage_speed_bounds
+from nearlimit.horizon import STAGE_SPEED_FACTOR, HorizonConfig, stage_speed_bounds
 from nearlimit.models import DIU, KB, KBU, MODEL_INDICES, model_state
 from nearlimit.planning import Plan, PlanRequest
 from planner_nlp.compiled import compiled
@@ -89,7 +89,7 @@ class NlpSettings:
     obstacle_slots: int = 4
     obstacle_window: float = 15.0  # m, a stage sees obstacles within this arc length of it
     stage_speed_bounds: bool = True  # per-stage v_max from the path's curvature (beyond the paper)
-    stage_speed_factor: float = 0.95  # share of sqrt(a_lat / kappa) the per-stage bounds allow
+    stage_speed_factor: float = STAGE_SPEED_FACTOR  # share of sqrt(a_lat / kappa) the targets allow
     lateral_steer_bound: bool = True  # bicycle: v_k^2 tan(delta_k) / L <= beta at the first
     # guess's speeds or the stage targets, the lower (beyond the paper: without it the bicycle
     # plans swerves the car cannot drive)

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from experiments.reference_fits import worst_fit_error
 from nearlimit.envelope import paper_envelope
-from nearlimit.horizon import GRAVITY, HorizonConfig, prepare_request
+from nearlimit.horizon import GRAVITY, STAGE_BRAKING_SHARE, HorizonConfig, prepare_request
 from nearlimit.obstacles import CircleObstacle, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
 
@@ -164,12 +164,13 @@ def test_stage_speed_bounds_follow_the_qss_profile_and_brake_in_time_for_the_cur
     upper = np.minimum(v_accel, qss.speed_at(request.s0 + sigma[1:]))
     lower = np.minimum(v_accel, qss.speed_at(request.s0 + sigma[1:] + spacing))
     assert np.all(full <= upper * 1.001) and np.all(full >= lower * 0.999)
-    # The default keeps 35 % of the braking grip: it reaches the curve speed at the curve
-    # (60 m ahead) and never asks for more than 0.65 |a_min(v)| between stages.
+    # The default keeps a share of the braking grip (1 - STAGE_BRAKING_SHARE): it reaches the
+    # curve speed at the curve (60 m ahead) and never asks for more than STAGE_BRAKING_SHARE
+    # |a_min(v)| between stages.
     bounds = stage_speed_bounds(request, sigma)
     assert bounds[-1] == pytest.approx(np.sqrt(request.envelope.beta * 15.0), rel=1e-3)
     assert np.all(bounds <= full + 1e-9) and np.all(bounds <= v_accel + 1e-9)
-    decel = 0.65 * np.abs(request.envelope.a_min(bounds[:-1]))
+    decel = STAGE_BRAKING_SHARE * np.abs(request.envelope.a_min(bounds[:-1]))
     assert np.all(bounds[:-1] ** 2 <= (bounds[1:] ** 2 + 2 * decel * np.diff(sigma[1:])) * 1.01)
 
 
@@ -231,3 +232,30 @@ def test_a_moving_obstacles_parabola_is_opened_for_the_closing_speed():
         (parabola,) = request.obstacles
         expected = SWERVE_SHARE * beta / (4.0 * closing**2)
         assert parabola.width_coefficient == pytest.approx(expected, rel=1e-9)
+
+
+def test_in_a_swerve_zone_the_targets_brake_at_the_swerves_share():
+    """Braking for a curve past an obstacle: where the car may be swerving the targets brake
+    at no more than SWERVE_BRAKING_SHARE |a_min(v)| between samples (an upper bound on the
+    backward pass), which the same request without the obstacle exceeds (it brakes at
+    STAGE_BRAKING_SHARE there)."""
+    from nearlimit.horizon import stage_speed_profile
+    from nearlimit.swerve import SWERVE_BRAKING_SHARE, swerve_zones
+
+    path = ReferencePath.from_segments([Straight(60.0), Arc(15.0, np.pi)])
+    obstacle = place_obstacle(CircleObstacle(*path.offset_point(55.0, 0.3), 1.0), path)
+    state = _state_on_path(path, 0.0, 25.0)
+    near = prepare_request(state, path, ENVELOPE, 1.0, (obstacle,))
+    clear = prepare_request(state, path, ENVELOPE, 1.0, ())
+    zone = swerve_zones(near)
+    assert zone.any() and not zone.all()
+
+    def decelerations(request):
+        v, ds = stage_speed_profile(request), np.diff(request.speed_limit_sigma)
+        a_min = np.abs(request.envelope.a_min(v[1:]))
+        return (v[:-1] ** 2 - v[1:] ** 2) / (2 * ds * a_min)  # share of |a_min| used
+
+    both = zone[:-1] & zone[1:]
+    assert np.all(decelerations(near)[both] <= SWERVE_BRAKING_SHARE + 1e-9)
+    assert np.max(decelerations(clear)[both]) > SWERVE_BRAKING_SHARE + 0.1
+    assert np.max(decelerations(clear)) <= STAGE_BRAKING_SHARE + 1e-9

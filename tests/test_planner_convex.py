@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nearlimit.envelope import identified_envelope
-from nearlimit.horizon import prepare_request
+from nearlimit.horizon import STAGE_SPEED_FACTOR, prepare_request
 from nearlimit.models import PM, double_integrator, point_mass_step
 from nearlimit.obstacles import CircleObstacle, bounding_parabola, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight, paper_path
@@ -335,7 +335,8 @@ CURVE_AHEAD = ReferencePath.from_segments([Straight(25.0), Arc(20.0, np.pi)])
 def test_per_stage_speed_targets_accelerate_until_the_curve_asks_to_brake(make):
     """Pitfall 4: with the paper's one v_max the plan never exceeds the curve's speed on the
     straight before it; with per-stage targets it accelerates, and still reaches the curve
-    at its speed 0.95 sqrt(beta R) (both planners share the targets). Solved to convergence:
+    at its speed f sqrt(beta R) (f = STAGE_SPEED_FACTOR; both planners share the targets).
+    Solved to convergence:
     this tests the problem, not the real-time iteration caps. The NLP takes the targets from
     its first guess, so it solves twice, as in closed loop where the guess is the last plan."""
 
@@ -353,6 +354,6 @@ def test_per_stage_speed_targets_accelerate_until_the_curve_asks_to_brake(make):
     assert paper.success and staged.success
     assert np.max(paper.speed) <= request.v_max + 0.2
     assert np.max(staged.speed) >= request.v_max + 1.0
-    v_curve = 0.95 * np.sqrt(request.envelope.beta * 20.0)
+    v_curve = STAGE_SPEED_FACTOR * np.sqrt(request.envelope.beta * 20.0)
     in_curve = staged.sigma + request.s0 >= 25.0
     assert np.all(staged.speed[in_curve] <= v_curve + 0.5)

@@ -198,25 +198,27 @@ def test_straight_from_10_mps_accelerates_at_a_max(planners):
 
 @pytest.mark.parametrize("mode", ["converged", "realtime"])
 @pytest.mark.parametrize("radius", [15.0, 40.0, 120.0])
-def test_speed_on_a_circle_holds_the_stage_speed_cap(planners, mode, radius):
+def test_speed_on_a_circle_holds_the_stage_speed_cap(mode, radius):
     """The cap the planner applies, in closed form (nearlimit.horizon): on a circle the
     lateral limit sqrt(beta R) is the same at every stage, so the per-stage targets (QSS
-    over the window at ``NlpSettings.stage_speed_factor`` = 0.95 of it) are
+    over the window at ``NlpSettings.stage_speed_factor`` of it, 0.95 here) are
     min(v0 + a_max(v0) T, 0.95 sqrt(beta R)) at every stage; the request's single v_max is
     min(v0 + a_max(v0) T, sqrt(beta R)), 5.3 % higher. From v0 = 0.8 sqrt(mu g R) the plan
     accelerates to the cap and holds it: measured within 0.05 % of it (both modes, all
-    three radii). The 1 % tolerance fails if the cap is loosened by 5 % (factor 0.9975:
-    +5.0 %) or the per-stage targets are switched off (v_max: +5.3 %)."""
+    three radii). The 1 % tolerance fails if the factor is not applied (+5.3 %) or the
+    per-stage targets are switched off (v_max: +5.3 %)."""
+    factor = 0.95
     path = ReferencePath.from_segments([Arc(radius, 5.0)])
     request = _request(path, 5.0, 0.8 * np.sqrt(1.0 * GRAVITY * radius))
     v0, horizon = request.v0, request.horizon
     assert request.v_max == pytest.approx(
         min(np.sqrt(ENV.beta * radius), v0 + horizon * ENV.a_max(v0)), rel=1e-12
     )
-    cap = min(0.95 * np.sqrt(ENV.beta * radius), v0 + horizon * ENV.a_max(v0))
+    cap = min(factor * np.sqrt(ENV.beta * radius), v0 + horizon * ENV.a_max(v0))
     assert cap < 0.9 * np.sqrt(GRAVITY * radius)  # well below the friction limit mu g
-    planner = planners[mode]
-    planner.reset()
+    planner = NlpPlanner(
+        mode=mode, gamma=ENV.gamma, settings=NlpSettings(stage_speed_factor=factor)
+    )
     plan = planner.plan(request)
     assert plan.success, plan.message
     assert plan.speed_target == pytest.approx(np.full(request.steps, cap), rel=1e-9)
