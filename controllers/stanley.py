@@ -61,10 +61,8 @@ class StanleyGains:
     course_gain: float = 1.5  # rad per rad of course-angle error, k_course
     lateral_gain: float = 2.5  # 1/s, k_lateral (Stanley's k)
     softening_speed: float = 1.0  # m/s, v_soft
-    yaw_damping: float = 0.05  # s, k_yaw, rad of steering per rad/s of yaw-rate error: with
-    # the lead-ins on the plan's circle (docs/design.md pitfall 43) and the targets at the
-    # whole lateral limit (pitfall 44) the car fishtailed in swerves without it (yaw rates
-    # of +-1 rad/s at 20 m/s); on the clear laps it costs 0.006-0.01 m of lateral RMS
+    yaw_damping: float = 0.0  # s, k_yaw, rad of steering per rad/s of yaw-rate error (off:
+    # on the paper's lap 0.05 s raised the lateral RMS from 0.04 to 0.06 m, 0.3 s to 0.34 m)
     lateral_integral_gain: float = 0.1  # rad per (m s), removes the steady-state offset
     integral_limit: float = 0.1  # m s, anti-windup bound on the lateral integral (0.5: the
     # integral wound up in the curves and held 0.2 m offsets on the straights after them)
