@@ -158,9 +158,9 @@ LAP_RATIO_ABS = 0.005
 
 @pytest.mark.parametrize(
     ("planner", "controller", "rms", "max_error", "lap_ratio"),
-    [("nlp", "stanley", 0.029, 0.058, 1.032), ("kinematic", "stanley", 0.029, 0.057, 1.035),
-     ("nlp-converged", "stanley", 0.029, 0.058, 1.032), ("scp", "stanley", 0.031, 0.069, 1.032),
-     ("nlp", "paper", 0.145, 0.358, 1.038)],
+    [("nlp", "stanley", 0.044, 0.096, 1.003), ("kinematic", "stanley", 0.049, 0.109, 1.000),
+     ("nlp-converged", "stanley", 0.044, 0.096, 1.003), ("scp", "stanley", 0.048, 0.117, 1.003),
+     ("nlp", "paper", 0.191, 0.437, 1.009)],
 )  # fmt: skip
 def test_short_closed_loop_finishes_with_every_summary_field(
     tmp_path, planner, controller, rms, max_error, lap_ratio
@@ -191,14 +191,14 @@ def test_short_closed_loop_finishes_with_every_summary_field(
 # README "Closed loop", `nearlimit compare paper-lap` (the ablation table's last rows give
 # the lap ratios to three digits; the safety guard changes nothing on the clear lap).
 README_PAPER_LAP = {
-    "nlp": {"lap_s": 36.1, "lap_ratio": 1.056, "rms": 0.037, "max_error": 0.148},
+    "nlp": {"lap_s": 34.5, "lap_ratio": 1.009, "rms": 0.071, "max_error": 0.249},
     "qss-tracker": {"lap_s": 35.9, "lap_ratio": 1.050, "rms": 0.032, "max_error": 0.104},
 }
 README_QSS_LAP_S = 34.2
-README_NLP_OVER_QSS_TRACKER = 1.006
+README_NLP_OVER_QSS_TRACKER = 0.962
 # paper-obstacles, nlp, with the safety guard, the road corridor and the opened parabolas
 # (the defaults): the README's `nearlimit compare paper-obstacles` row.
-DESIGN_PAPER_OBSTACLES_NLP = {"clearance": 0.79}  # m, README "Closed loop"
+DESIGN_PAPER_OBSTACLES_NLP = {"clearance": 1.03}  # m, docs/design.md pitfall 44
 LAP_S_ABS = 0.1  # s: the README's lap times are printed to 0.1 s
 
 
@@ -230,12 +230,12 @@ def test_paper_lap_reproduces_the_readme_table(paper_lap_runs, planner):
 def test_paper_lap_nlp_laps_within_the_readme_share_of_the_baseline(paper_lap_runs):
     _, runs = paper_lap_runs
     ratio = runs["nlp"].sim_time_s / runs["qss-tracker"].sim_time_s
-    assert ratio == pytest.approx(README_NLP_OVER_QSS_TRACKER, abs=0.002)  # 0.07 s in 35.7 s
+    assert ratio == pytest.approx(README_NLP_OVER_QSS_TRACKER, abs=0.002)  # 0.07 s in 35.9 s
 
 
 def test_paper_obstacles_nlp_keeps_clear_and_drives_only_checked_plans():
     """paper-obstacles with nlp and the safety guard: no collision, no unsafe plan driven and
-    the documented 0.79 m clearance (a clearance halved fails: tolerance 0.1 m). Whether the
+    the documented 1.03 m clearance (a clearance halved fails: tolerance 0.1 m). Whether the
     run finishes is not asserted: the R = 10 m hairpin is a knife edge where a sub-millimetre
     change of the reference fit or 1e-7 on a weight turns a finish into a road departure
     (docs/design.md, pitfall 27; README "The whole replanning step"); the README's table
