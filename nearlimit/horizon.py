@@ -48,11 +48,10 @@ from nearlimit.swerve import (
 from numerics.constants import GRAVITY
 
 _KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(beta / 1e-6))
-STAGE_BRAKING_SHARE = (
-    0.9  # share of |a_min(v)| the per-stage speed targets brake at (pitfalls 4, 43)
-)
-STAGE_SPEED_FACTOR = 1.0  # share of sqrt(a_lat / kappa) the MPCs' per-stage targets allow
-# (pitfall 43: 0.95 before the plans were driven on their own curve)
+# The MPCs' per-stage speed targets (docs/design.md pitfalls 4 and 44; 0.65 and 0.95 until the
+# plans were driven on their own curve, pitfall 43):
+STAGE_BRAKING_SHARE = 0.9  # share of |a_min(v)| they brake at (swerve zones: nearlimit.swerve)
+STAGE_SPEED_FACTOR = 1.0  # share of the lateral limit sqrt(a_lat / kappa) they allow
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,7 @@ from nearlimit.stage_obstacles import stage_obstacle_sigma
 
 SWERVE_SHARE = 0.5  # share of the envelope's lateral limit beta a planned swerve may use
 SWERVE_BRAKING_SHARE = 0.65  # share of |a_min(v)| the speed targets brake at in a swerve zone
-# (docs/design.md pitfall 43: 0.9 there, with the full lateral limit, left paper-obstacles'
+# (docs/design.md pitfall 44: 0.9 there, with the full lateral limit, left paper-obstacles'
 # road at the hairpin after its fifth obstacle)
 SWERVE_FLOOR_SPEED = 5.0  # m/s: below it a parabola stays as open as at this speed
 VELOCITY_STEP = 0.05  # s, half the central difference that measures an obstacle's velocity
