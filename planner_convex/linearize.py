@@ -3,7 +3,7 @@
 - :class:`ConvexModel`: what the subproblem needs to know of a planning model, for the
   double integrator of eq. (7) (:data:`DOUBLE_INTEGRATOR`) and the point mass in its velocity
   frame (:data:`POINT_MASS`, :func:`nearlimit.models.point_mass`).
-- :func:`euler_jacobians`: the model's discrete step, x+ ~ A x + B u + c around
+- :func:`step_jacobians`: the model's discrete step, x+ ~ A x + B u + c around
   (x_bar, u_bar): the explicit-Euler step of eq. (11b), x+ = x + h f(x, u), for the double
   integrator, the midpoint step for the point mass (:func:`nearlimit.models.point_mass_step`).
 - :func:`reference_lines`: p(s) ~ a + b s around s_bar, for p_X and p_Y.
@@ -34,7 +34,7 @@ from nearlimit.models import (
 )
 from nearlimit.planning import DI, PlanRequest
 
-# Where the Euler step's Jacobians can be nonzero: A = I + h df/dx has these off-identity
+# Where the discrete step's Jacobians can be nonzero: A = I + h df/dx has these off-identity
 # entries (row, column), B = h df/du these; every other entry of A - I and of B is exactly 0.
 STATE_JACOBIAN_ENTRIES = (
     (DI.X, DI.PSI), (DI.X, DI.VX), (DI.X, DI.VY),
@@ -92,15 +92,16 @@ POINT_MASS = ConvexModel("point-mass", PM, POINT_MASS_STATE_ENTRIES, POINT_MASS_
 CONVEX_MODELS = {model.name: model for model in (DOUBLE_INTEGRATOR, POINT_MASS)}
 
 
-def euler_jacobians(
+def step_jacobians(
     states: np.ndarray,
     controls: np.ndarray,
     step: float,
     gamma: float,
     model: ConvexModel = DOUBLE_INTEGRATOR,
 ):
-    """(A (K, n, n), B (K, n, 2), c (K, n)) of the Euler step around states (K+1, n) (the
-    last one unused), controls (K, 2): x+ ~ A_k x + B_k u + c_k, exact at (x_k, u_k).
+    """(A (K, n, n), B (K, n, 2), c (K, n)) of the model's discrete step (:func:`stage_increments`)
+    around states (K+1, n) (the last one unused), controls (K, 2): x+ ~ A_k x + B_k u + c_k,
+    exact at (x_k, u_k).
     Nonzero only at the identity and the model's ``state_entries`` and ``control_entries``."""
     steps = controls.shape[0]
     x = states[:steps]

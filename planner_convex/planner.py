@@ -45,10 +45,10 @@ from nearlimit.planning import Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from planner_convex.linearize import (
     CONVEX_MODELS,
-    euler_jacobians,
     parabola_planes,
     reference_lines,
     rollout,
+    step_jacobians,
 )
 from planner_convex.subproblem import ClarabelSettings, ConvexSubproblem
 
@@ -147,7 +147,7 @@ class ScpPlanner:
         """The subproblem's parameters that depend on the linearization point (states
         (K+1, n), controls (K, 2), the stages' parabolas ``coefficients`` / ``mask``)."""
         model, index = self._model, self._index
-        A, B, c = euler_jacobians(states, controls, request.step, self.gamma, model)
+        A, B, c = step_jacobians(states, controls, request.step, self.gamma, model)
         ax, bx, ay, by = reference_lines(request, states[1:, index.s])
         g0, gx, gy = parabola_planes(coefficients, mask, states[1:, index.x], states[1:, index.y])
         normals, lower, upper = road_corridor(

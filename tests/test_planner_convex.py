@@ -20,9 +20,9 @@ from planner_convex import ScpPlanner, ScpSettings
 from planner_convex.linearize import (
     DOUBLE_INTEGRATOR,
     POINT_MASS,
-    euler_jacobians,
     parabola_planes,
     rollout,
+    step_jacobians,
 )
 from planner_convex.subproblem import ClarabelSettings
 from planner_nlp import NlpPlanner, NlpSettings
@@ -145,8 +145,9 @@ def test_rollout_is_the_step_by_step_euler_recursion(seed, speed, heading):
 
 
 @pytest.mark.parametrize("model", [DOUBLE_INTEGRATOR, POINT_MASS], ids=lambda m: m.name)
-def test_euler_jacobians_are_the_model_linearized(model):
-    """Against central differences of the Euler step of the model in nearlimit.models, and
+def test_step_jacobians_are_the_model_linearized(model):
+    """Against central differences of the model's discrete step in nearlimit.models (Euler for
+    the double integrator, the midpoint rule for the point mass), and
     zero outside the entries the subproblem models."""
     rng = np.random.default_rng(5)
     controls = rng.normal(0.0, 3.0, size=(15, 2))
@@ -155,7 +156,7 @@ def test_euler_jacobians_are_the_model_linearized(model):
         POINT_MASS: [3.0, -2.0, 0.4, 6.0, 0.0],
     }
     states = rollout(np.array(start[model]), controls, 0.2, ENV.gamma, model)
-    A, B, c = euler_jacobians(states, controls, 0.2, ENV.gamma, model)
+    A, B, c = step_jacobians(states, controls, 0.2, ENV.gamma, model)
 
     def next_state(x, u):
         if model is POINT_MASS:
