@@ -62,7 +62,7 @@ POINT_MASS_CONTROL_ENTRIES = (
 
 @dataclass(frozen=True)
 class ConvexModel:
-    """A planning model as the SCP's subproblem sees it: its state rows and where its Euler
+    """A planning model as the SCP's subproblem sees it: its state rows and where its discrete
     step's Jacobians can be nonzero (``indices``: where it keeps the position, the arc length,
     the speed and the heading; ``standstill``: whether the subproblem keeps v >= 0,
     :data:`nearlimit.models.STANDSTILL_MODELS`)."""
