@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import IntEnum
+from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.obstacles import CircleObstacle, Parabola
@@ -155,53 +157,35 @@ class Plan:
 
     def sample(self, time: float) -> tuple[np.ndarray, float, float, float]:
         """(xy (2,), heading, speed, accel) at ``time`` (s), held at the ends. In between, the
-        position is :func:`hermite_position` (on the curve through the stages, not on the
+        position is on :func:`position_curve` (on the curve through the stages, not on the
         chord: the runner stitches the next request here, docs/design.md pitfall 43), the
         heading and the speed are linear, the acceleration is the stage's."""
         t = float(np.clip(time, self.t[0], self.t[-1]))
         k = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.accel) - 1))
         return (
-            hermite_position(self.t, self.xy, t),
+            self._positions(t),
             float(np.interp(t, self.t, self.heading)),
             float(np.interp(t, self.t, self.speed)),
             float(self.accel[k]),
         )
 
+    @cached_property
+    def _positions(self) -> CubicHermiteSpline:
+        """This plan's :func:`position_curve`, built once (the controllers sample it every
+        10 ms)."""
+        return position_curve(self.t, self.xy)
 
-def hermite_position(t: np.ndarray, xy: np.ndarray, time: float) -> np.ndarray:
-    """(2,) m: the cubic Hermite curve through the points ``xy`` (n, 2) m at times ``t`` (n,) s
-    at ``time`` (within [t_0, t_-1]), with the velocities of the parabolas through each point
-    and its neighbours (central differences; at the ends, the parabola through the first or
-    last three). On a circle of R = 20 m at 12.5 m/s with h = 0.2 s between the points it
-    stays within 0.2 mm of the circle, where the chord (linear interpolation) runs up to
-    (v h)^2 / (8 R) = 4 cm inside it. Two points: the line between them."""
+
+def position_curve(t: np.ndarray, xy: np.ndarray) -> CubicHermiteSpline:
+    """The cubic Hermite curve through the points ``xy`` (n, 2) m at times ``t`` (n,) s, with
+    the velocities of the parabolas through each point and its neighbours (numpy's
+    second-order gradient; at the ends, the parabola through the first or last three). On a
+    circle of R = 20 m at 12.5 m/s with h = 0.2 s between the points it stays within 0.2 mm
+    of the circle, where the chord (linear interpolation) runs up to (v h)^2 / (8 R) = 4 cm
+    inside it. Two points: the line between them."""
     t, xy = np.asarray(t, dtype=float), np.asarray(xy, dtype=float)
-    k = int(np.clip(np.searchsorted(t, time, side="right") - 1, 0, len(t) - 2))
-    if len(t) < 3:
-        return xy[k] + (time - t[k]) / (t[k + 1] - t[k]) * (xy[k + 1] - xy[k])
-    h = t[k + 1] - t[k]
-    u = (time - t[k]) / h
-    basis = (2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2)
-    return (
-        basis[0] * xy[k]
-        + basis[1] * h * _point_velocity(t, xy, k)
-        + basis[2] * xy[k + 1]
-        + basis[3] * h * _point_velocity(t, xy, k + 1)
-    )
-
-
-def _point_velocity(t: np.ndarray, xy: np.ndarray, k: int) -> np.ndarray:
-    """(2,) m/s at point k: the derivative of the parabola through points k - 1, k, k + 1 (at
-    an end, through the three nearest points)."""
-    j = int(np.clip(k, 1, len(t) - 2))  # the middle point of the three
-    t0, t1, t2 = t[j - 1 : j + 2]
-    p0, p1, p2 = xy[j - 1 : j + 2]
-    tk = t[k]
-    # the derivatives of the three Lagrange basis polynomials at tk
-    d0 = (2 * tk - t1 - t2) / ((t0 - t1) * (t0 - t2))
-    d1 = (2 * tk - t0 - t2) / ((t1 - t0) * (t1 - t2))
-    d2 = (2 * tk - t0 - t1) / ((t2 - t0) * (t2 - t1))
-    return d0 * p0 + d1 * p1 + d2 * p2
+    velocity = np.gradient(xy, t, axis=0, edge_order=2 if len(t) > 2 else 1)
+    return CubicHermiteSpline(t, xy, velocity)
 
 
 @runtime_checkable

@@ -1,10 +1,10 @@
-"""Positions between a plan's stages (nearlimit.planning.Plan.sample, hermite_position) against
+"""Positions between a plan's stages (nearlimit.planning.Plan.sample, position_curve) against
 the circle the plan's stages lie on, and the chord's closed form."""
 
 import numpy as np
 import pytest
 
-from nearlimit.planning import Plan, hermite_position
+from nearlimit.planning import Plan, position_curve
 
 RADIUS, SPEED, STEP = 20.0, 12.5, 0.2  # m, m/s, s
 
@@ -52,11 +52,11 @@ def test_a_straight_line_at_varying_speed_is_interpolated_exactly():
     xy = np.column_stack([along * np.cos(0.4), along * np.sin(0.4)])
     for time in np.arange(0.0, t[-1], 0.013):
         expected = 10.0 * time + 1.5 * time**2
-        assert hermite_position(t, xy, time) == pytest.approx(
+        assert position_curve(t, xy)(time) == pytest.approx(
             expected * np.array([np.cos(0.4), np.sin(0.4)]), abs=1e-9
         )
 
 
 def test_two_points_are_joined_by_their_line():
     t, xy = np.array([0.0, 0.2]), np.array([[0.0, 0.0], [2.0, 1.0]])
-    assert hermite_position(t, xy, 0.05) == pytest.approx([0.5, 0.25], abs=1e-12)
+    assert position_curve(t, xy)(0.05) == pytest.approx([0.5, 0.25], abs=1e-12)
