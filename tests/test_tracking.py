@@ -100,9 +100,9 @@ def test_plan_curve_passes_through_the_plan_and_continues_its_circle_behind_it()
     plan = _circle_plan(30.0, 10.0, duration=3.0)
     curve = plan_curve(plan)
     s, offset = curve.project(plan.xy)
-    # Within 1.5 cm of the plan's points (the smoothing), the ends included: the lead-ins
-    # continue the circle.
-    assert np.max(np.abs(offset)) < 0.015
+    # Within 1 cm inside (the smoothing), 1.5 cm at the ends, where the lead-ins continue the
+    # circle (2.5 cm when they continued straight).
+    assert np.max(np.abs(offset[3:-3])) < 0.01 and np.max(np.abs(offset)) < 0.015
     assert np.all(np.diff(s) > 0)
     assert curve.curvature_at(s[len(s) // 2]) == pytest.approx(1 / 30, rel=0.05)
     # A car 2 m behind the plan's start, 0.1 m inside the circle, still projects on the
