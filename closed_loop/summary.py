@@ -34,6 +34,8 @@ class RunSummary:
     plans: int
     plan_failures: int
     solve_time_ms: dict  # median, p95, max
+    latency_ms: dict  # median, max: from each driven plan's request to its taking over
+    replans_skipped: int  # replanning ticks skipped while a solve was under way (latency)
     wall_time_s: float
     qss_lap_time_s: float
     lap_time_ratio_to_qss: float | None  # None when the lap did not finish
@@ -121,6 +123,7 @@ def summarize(
     qss = qss_profile(result.path, envelope.scaled(mu), start_speed)
     finished = result.end_reason == "finished"
     times = result.solve_times * 1e3 if result.plans else np.zeros(1)
+    latencies = result.latencies * 1e3 if result.plans else np.zeros(1)
     return RunSummary(
         scenario=scenario,
         planner=planner,
@@ -141,6 +144,8 @@ def summarize(
             "p95": float(np.percentile(times, 95)),
             "max": float(times.max()),
         },
+        latency_ms={"median": float(np.median(latencies)), "max": float(latencies.max())},
+        replans_skipped=result.replans_skipped,
         wall_time_s=float(result.wall_time),
         qss_lap_time_s=qss.lap_time,
         lap_time_ratio_to_qss=float(result.sim_time / qss.lap_time) if finished else None,

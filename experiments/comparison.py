@@ -62,6 +62,7 @@ def run_planner(
     config = RunConfig(
         time_limit=time_limit or scenario.duration or 120.0,
         replan_period=setup.replan_period,
+        latency=setup.latency,
         stitching=setup.stitching,
         horizon=setup.horizon,
     )

@@ -22,6 +22,8 @@ class Setup:
     point_mass: bool = True  # nlp and scp plan with the point mass, not eq. (7): pitfall 29
     horizon: HorizonConfig = field(default_factory=HorizonConfig)  # pitfalls 3 and 5
     replan_period: float = 0.1  # s, the paper's; a multiple of the 10 ms controller period
+    latency: float | str = 0.0  # s from a request to its plan, or "measured" (closed_loop.latency);
+    # 0: the simulation pauses while the planner solves, as the paper's
 
 
 def paper_setup() -> Setup:

@@ -25,6 +25,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from closed_loop.latency import MEASURED
 from closed_loop.runner import RunConfig
 from controllers.by_name import CONTROLLERS
 from experiments.planners import AVAILABLE
@@ -49,6 +50,7 @@ SETUP_KEYS = {
     "envelope",
     "time-limit",
     "replan-period",
+    "latency",
     "controller",
     *SETUP_FLAGS,
     *HORIZON_FLAGS,
@@ -202,6 +204,7 @@ def _setup(table, where: str, default_name: str | None) -> SetupSpec:
         controller=controller,
         horizon=HorizonConfig(**horizon),
         replan_period=_replan_period(table.get("replan-period", Setup().replan_period), where),
+        latency=_latency(table.get("latency", Setup().latency), where),
         **switches,
     )
     return SetupSpec(name, setup, envelope, None if time_limit is None else float(time_limit))
@@ -215,6 +218,17 @@ def _replan_period(value, where: str) -> float:
         RunConfig(replan_period=float(value))
     except ValueError as err:
         raise SweepError(f"{where}: replan-period: {err}") from None
+    return float(value)
+
+
+def _latency(value, where: str) -> float | str:
+    """The setup's planning latency: s, or "measured" (closed_loop.latency)."""
+    if value == MEASURED:
+        return MEASURED
+    if not (_is_number(value) and 0 <= value < math.inf):
+        raise SweepError(
+            f"{where}: latency must be a number of seconds >= 0 or {MEASURED!r}, got {value!r}"
+        )
     return float(value)
 
 

@@ -32,6 +32,23 @@ def replan_period(text: str) -> float:
     return value
 
 
+def latency(text: str) -> float | str:
+    """A planning latency: seconds >= 0, or ``measured`` (closed_loop.latency)."""
+    from closed_loop.latency import MEASURED
+
+    if text == MEASURED:
+        return MEASURED
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be a number of seconds >= 0 or {MEASURED!r}, got {text!r}"
+        ) from None
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a number of seconds >= 0, got {value}")
+    return value
+
+
 def _whole_number(text: str, minimum: int) -> int:
     """``text`` as a whole number >= ``minimum``, else argparse's error naming the value."""
     try:

@@ -35,6 +35,7 @@ def setup_from(args: argparse.Namespace):
             road_bounds=not args.no_road_bounds, swerve_parabolas=not args.no_swerve_parabolas
         ),
         replan_period=args.replan_period,
+        latency=args.latency,
     )
 
 
@@ -70,6 +71,15 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         default=0.1,
         help="s between replannings (default 0.1, the paper's; a multiple of the 10 ms "
         "controller period)",
+    )
+    parser.add_argument(
+        "--latency",
+        metavar="SECONDS|measured",
+        type=options.latency,
+        default=0.0,
+        help="s from each request to its plan taking over while the car drives on (default 0: "
+        "the simulation pauses while the planner solves, as the paper's), or 'measured': "
+        "each solve's own wall time",
     )
     parser.add_argument(
         "--rerun",
