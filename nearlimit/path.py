@@ -142,6 +142,8 @@ class ReferencePath:
         if np.any(np.diff(self.s) <= 0):
             raise PathError("path arc length must increase strictly")
         self._tree = cKDTree(self.xy)
+        # (n, 4) [X, Y, heading, curvature] per sample: one interpolation for all of _frame's
+        self._frame_rows = np.column_stack([self.xy, self.heading, self.curvature])
 
     @classmethod
     def from_segments(
@@ -275,12 +277,11 @@ class ReferencePath:
             )
         if s_hint is None:
             _, nearest = self._tree.query(pts)
-            lo_idx = np.maximum(nearest - 2, 0)
-            hi_idx = np.minimum(nearest + 2, len(self.s) - 1)
         else:
-            hints = np.broadcast_to(np.asarray(s_hint, dtype=float), (len(pts),))
-            lo_idx = np.searchsorted(self.s, hints - window, side="left").clip(0, len(self.s) - 2)
-            hi_idx = np.searchsorted(self.s, hints + window, side="right").clip(1, len(self.s) - 1)
+            nearest = self._nearest_in_window(pts, s_hint, window)
+        # the closest point lies on a segment next to the nearest sample (0.05 m apart)
+        lo_idx = np.maximum(nearest - 2, 0)
+        hi_idx = np.minimum(nearest + 2, len(self.s) - 1)
         s_out = np.empty(len(pts))
         e_out = np.empty(len(pts))
         for i, p in enumerate(pts):
@@ -309,19 +310,27 @@ class ReferencePath:
             return s_out[0], e_out[0]
         return s_out, e_out
 
+    def _nearest_in_window(self, pts: np.ndarray, s_hint, window: float) -> np.ndarray:
+        """(n,) index of the path sample nearest to each point (n, 2) among the samples
+        within ``window`` m of its arc-length hint (a scalar or (n,), m)."""
+        hints = np.broadcast_to(np.asarray(s_hint, dtype=float), (len(pts),))
+        lo_idx = np.searchsorted(self.s, hints - window, side="left").clip(0, len(self.s) - 2)
+        hi_idx = np.searchsorted(self.s, hints + window, side="right").clip(1, len(self.s) - 1)
+        nearest = np.empty(len(pts), dtype=int)
+        for i, p in enumerate(pts):
+            offset = self.xy[lo_idx[i] : hi_idx[i] + 1] - p
+            nearest[i] = lo_idx[i] + int(np.argmin(np.einsum("ij,ij->i", offset, offset)))
+        return nearest
+
     def _frame(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position (..., 2), heading (...) and curvature (...) at arc lengths s (...) inside
         [0, length], m, interpolated between samples as :meth:`position`, :meth:`heading_at` and
         :meth:`curvature_at` do, with one search for all three."""
         i = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
         w = (s - self.s[i]) / (self.s[i + 1] - self.s[i])
-
-        def lerp(values):
-            return values[i] + w.reshape(w.shape + (1,) * (values.ndim - 1)) * (
-                values[i + 1] - values[i]
-            )
-
-        return lerp(self.xy), lerp(self.heading), lerp(self.curvature)
+        start = self._frame_rows[i]
+        rows = start + w[..., None] * (self._frame_rows[i + 1] - start)
+        return rows[..., :2], rows[..., 2], rows[..., 3]
 
     def extended_offset_point(self, s, lateral=0.0) -> np.ndarray:
         """:meth:`offset_point` with the path continued straight beyond both ends (along its
