@@ -114,8 +114,11 @@ class PlanRequest:
 class Plan:
     """A planned trajectory over the horizon, with how it was obtained.
 
-    Arrays: ``t`` (K+1,) absolute s; ``xy`` (K+1, 2) m; ``heading`` (K+1,) rad; ``speed``
-    (K+1,) m/s, longitudinal; ``accel`` (K,) m/s^2, longitudinal acceleration command;
+    Arrays: ``t`` (K+1,) absolute s; ``xy`` (K+1, 2) m; ``heading`` (K+1,) rad, continuous
+    (unwrapped on construction: a heading from arctan2 jumps by 2 pi where the course crosses
+    +-pi, and the heading sampled between two stages across the jump pointed up to pi away;
+    the safety guard's emergency plans on a path heading along -x did, and the next request,
+    stitched there, started backwards); ``speed`` (K+1,) m/s, longitudinal; ``accel`` (K,) m/s^2, longitudinal acceleration command;
     ``sigma`` (K+1,) m along the path from the request's s0; ``states`` (K+1, n) and
     ``controls`` (K, m) in the planner model's own layout (``model`` names it).
     """
@@ -154,6 +157,7 @@ class Plan:
             "t", "xy", "heading", "speed", "accel", "sigma", "states", "controls", "speed_target",
         ):  # fmt: skip
             object.__setattr__(self, name, _frozen(getattr(self, name)))
+        object.__setattr__(self, "heading", _frozen(np.unwrap(self.heading)))
 
     def sample(self, time: float) -> tuple[np.ndarray, float, float, float]:
         """(xy (2,), heading, speed, accel) at ``time`` (s), held at the ends. In between, the

@@ -60,3 +60,20 @@ def test_a_straight_line_at_varying_speed_is_interpolated_exactly():
 def test_two_points_are_joined_by_their_line():
     t, xy = np.array([0.0, 0.2]), np.array([[0.0, 0.0], [2.0, 1.0]])
     assert position_curve(t, xy)(0.05) == pytest.approx([0.5, 0.25], abs=1e-12)
+
+
+def test_a_heading_that_crosses_pi_is_sampled_the_short_way():
+    """Headings from arctan2 along -x alternate between +pi and -pi (rounding decides the
+    sign); between two stages the sampled heading must stay along -x, not turn round to 0."""
+    t = np.arange(6) * STEP
+    wrapped = np.array([np.pi, -np.pi, np.pi - 0.01, -np.pi + 0.01, -np.pi, np.pi])
+    x = -SPEED * t
+    plan = Plan(
+        t=t, xy=np.column_stack([x, np.zeros_like(x)]), heading=wrapped,
+        speed=np.full(6, SPEED), accel=np.zeros(5), sigma=SPEED * t, states=np.zeros((6, 0)),
+        controls=np.zeros((5, 0)), model="path", success=True, status="test",
+    )  # fmt: skip
+    for time in np.arange(0.0, t[-1], 0.01):
+        heading = plan.sample(time)[1]
+        assert np.cos(heading) == pytest.approx(-1.0, abs=1e-3)
+    assert np.max(np.abs(np.diff(plan.heading))) <= 0.02 + 1e-12
