@@ -24,6 +24,8 @@ from nearlimit.obstacles import moved
 from nearlimit.planning import PlanRequest
 
 INACTIVE_PARABOLA = (-1.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # p = -1: no slack can feel it
+BEND_TURN_LIMIT = 0.5  # rad: beyond the fixed window, a stage sees an obstacle only while the
+# path between them turns by less than this (docs/design.md pitfall 46)
 
 
 def stage_centres(request: PlanRequest, slots: int) -> list[np.ndarray | None]:
@@ -73,12 +75,29 @@ def obstacle_mask(
 ) -> np.ndarray:
     """(K, slots): 1 where the predicted sigma of state k + 1 (sigma is (K+1,), m) is within
     the obstacle's window (:func:`obstacle_windows`) of obstacle j's sigma at that time, else
-    0 (and 0 for unused slots). ``obstacle_sigma`` is :func:`stage_obstacle_sigma` of the
-    request when the caller has it already."""
+    0 (and 0 for unused slots). Beyond ``window`` m the stage sees the obstacle only while the
+    reference turns by less than ``BEND_TURN_LIMIT`` between them: the parabola, one quadratic
+    in the plane turned midway, holds the obstacle's passing side on a straight or an arc but
+    not across the entry to a bend, where it put the obstacle metres across the path from the
+    stage (docs/design.md pitfall 46). ``obstacle_sigma`` is :func:`stage_obstacle_sigma` of
+    the request when the caller has it already."""
     if obstacle_sigma is None:
         obstacle_sigma = stage_obstacle_sigma(request, slots)
     distance = np.abs(sigma[1:, None] - obstacle_sigma)
-    return (distance <= obstacle_windows(request, slots, window)[None, :]).astype(float)
+    seen = distance <= obstacle_windows(request, slots, window)[None, :]
+    turn = _reference_heading(request, obstacle_sigma) - _reference_heading(
+        request, sigma[1:, None]
+    )
+    turn = np.abs(np.mod(turn + np.pi, 2 * np.pi) - np.pi)
+    return (seen & ((distance <= window) | (turn <= BEND_TURN_LIMIT))).astype(float)
+
+
+def _reference_heading(request: PlanRequest, sigma: np.ndarray) -> np.ndarray:
+    """The reference's tangent heading (same shape as ``sigma``) at arc lengths sigma (m),
+    held at the fit window's ends beyond them (the fit's extrapolation can turn anywhere)."""
+    lo, hi = request.fit_window
+    inside = np.clip(sigma, lo, hi)
+    return np.arctan2(request.ref_y(inside, 1), request.ref_x(inside, 1))
 
 
 def stage_parabolas(

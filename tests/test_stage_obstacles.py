@@ -73,3 +73,33 @@ def test_a_stage_past_the_obstacle_sees_the_parabola_before_its_opening():
         seen = c[0] + c[1] * x + c[2] * y + c[3] * x * x + c[4] * x * y + c[5] * y * y
         shape = placed.parabola if sigma[k + 1] > 20.0 else opened
         assert seen == pytest.approx(shape(x, y), abs=1e-9)
+
+
+def _seen_from(path, s_obstacle, s_car, speed=27.0):
+    """The mask of a request at ``speed`` whose stages all stand at ``s_car`` (m), for an
+    obstacle on the path at ``s_obstacle``, and the obstacle's reach (m)."""
+    centre = path.position(s_obstacle)
+    placed = place_obstacle(CircleObstacle(float(centre[0]), float(centre[1]), 0.8), path)
+    request = _standing_request(path, s_car, (placed,), speed=speed)
+    parabola = request.obstacles[0]
+    reach = np.sqrt(parabola.vertex_offset / parabola.width_coefficient) + parabola.half_length
+    _, mask = stage_parabolas(request, np.zeros(request.steps + 1), 1, window=15.0)
+    return mask[:, 0], reach
+
+
+def test_a_stage_before_a_bend_does_not_see_an_obstacle_beyond_it():
+    """paper-obstacles at 27 m/s: an obstacle 15 m into an R = 20 m arc (0.75 rad of turn)
+    and a stage 40 m before it on the straight, within the opened parabola's reach (about
+    48 m): the parabola turned midway put the obstacle 10 m across the straight and pushed
+    the plan 5 m off the road, so the stage sees it only within the fixed 15 m window. On a
+    straight the same distance is seen (the whole reach)."""
+    bend = ReferencePath.from_segments([Straight(100.0), Arc(20.0, np.pi / 2), Straight(60.0)])
+    mask, reach = _seen_from(bend, 115.0, 75.0)
+    assert reach > 40.0 and np.all(mask == 0.0)
+    mask, _ = _seen_from(bend, 115.0, 101.0)  # 14 m before it: inside the fixed window
+    assert np.all(mask == 1.0)
+    mask, _ = _seen_from(bend, 108.0, 75.0)  # 8 m into the arc: 0.4 rad of turn
+    assert np.all(mask == 1.0)
+    straight = ReferencePath.from_segments([Straight(200.0)])
+    mask, _ = _seen_from(straight, 115.0, 75.0)
+    assert np.all(mask == 1.0)
