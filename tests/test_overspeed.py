@@ -2,9 +2,11 @@
 pitfall 32): a speed above a stage's target costs w_v + w_over per (m/s)^2, one below it w_v.
 
 On paper-obstacles' approach to its first obstacle (16 m/s, 0.5 m left of the path, the
-first half circle 40 m ahead) the symmetric cost of the paper lets both MPCs plan 1.5-1.7 m/s
-above their own QSS targets: the obstacle's parabola pulls the plan forward, and the plan pays
-for it with braking at the whole envelope later. The overspeed term more than halves that.
+first half circle 40 m ahead) the symmetric cost of the paper lets both MPCs plan 0.9-1.1 m/s
+above their own QSS targets (1.5-1.7 m/s before the stages stopped seeing the second obstacle
+across the half circle's entry, docs/design.md pitfall 46): the obstacle's parabola pulls the
+plan forward, and the plan pays for it with braking at the whole envelope later. The
+overspeed term more than halves that (to about 0.02 m/s).
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ def test_the_overspeed_term_keeps_plans_nearer_their_targets(kind):
     request = _approach_request()
     symmetric = _planner(kind, 0.0).plan(request)
     weighted = _planner(kind, MpcWeights().overspeed).plan(request)
-    assert _excess(symmetric) > 1.0  # the paper's cost does overshoot here
+    assert _excess(symmetric) > 0.8  # the paper's cost does overshoot here
     assert _excess(weighted) < 0.6 * _excess(symmetric)
 
 
