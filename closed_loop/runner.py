@@ -249,6 +249,7 @@ def run_closed_loop(
         place_obstacle(o, path, margins) for o in obstacles if not o.moving
     )
     moving = tuple(o for o in obstacles if o.moving)
+    obstacles = tuple(obstacles)
     tally = _Tally()
     measured_latency = config.latency == MEASURED
     expected_delay = (
@@ -291,7 +292,7 @@ def run_closed_loop(
         new = pending is not None and pending.takeover <= t + 1e-9
         if new:
             tracked, plan, pending = pending, pending.plan, None
-            tally.drive(tracked, path, half_width, tuple(obstacles), car)
+            tally.drive(tracked, path, half_width, obstacles, car)
         if step % steps_per_plan == 0 and pending is not None:
             tally.skipped += 1
         elif step % steps_per_plan == 0:
@@ -322,7 +323,7 @@ def run_closed_loop(
             pending = _Pending(t + delay, solved, request, stitched, solve_time, delay)
             if delay == 0:
                 tracked, plan, pending, new = pending, pending.plan, None, True
-                tally.drive(tracked, path, half_width, tuple(obstacles), car)
+                tally.drive(tracked, path, half_width, obstacles, car)
         control = controller.step(state, plan, t)
         outputs = plant.outputs(state, control.inputs)
         record = StepRecord(
@@ -373,6 +374,6 @@ def run_closed_loop(
         latencies=np.array(tally.latencies),
         replans_skipped=tally.skipped,
         path=path,
-        obstacles=tuple(obstacles),
+        obstacles=obstacles,
         half_width=half_width,
     )

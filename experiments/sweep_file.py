@@ -225,10 +225,10 @@ def _latency(value, where: str) -> float | str:
     """The setup's planning latency: s, or "measured" (closed_loop.latency)."""
     if value == MEASURED:
         return MEASURED
-    if not (_is_number(value) and 0 <= value < math.inf):
-        raise SweepError(
-            f"{where}: latency must be a number of seconds >= 0 or {MEASURED!r}, got {value!r}"
-        )
+    try:
+        RunConfig(latency=float(value) if _is_number(value) else value)
+    except ValueError as err:
+        raise SweepError(f"{where}: {err}") from None
     return float(value)
 
 

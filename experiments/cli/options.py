@@ -35,17 +35,17 @@ def replan_period(text: str) -> float:
 def latency(text: str) -> float | str:
     """A planning latency: seconds >= 0, or ``measured`` (closed_loop.latency)."""
     from closed_loop.latency import MEASURED
+    from closed_loop.runner import RunConfig
 
     if text == MEASURED:
         return MEASURED
     try:
         value = float(text)
+        RunConfig(latency=value)
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"must be a number of seconds >= 0 or {MEASURED!r}, got {text!r}"
         ) from None
-    if not 0 <= value < float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a number of seconds >= 0, got {value}")
     return value
 
 
