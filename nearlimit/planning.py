@@ -118,8 +118,8 @@ class Plan:
     (unwrapped on construction: a heading from arctan2 jumps by 2 pi where the course crosses
     +-pi, and the heading sampled between two stages across the jump pointed up to pi away;
     the safety guard's emergency plans on a path heading along -x did, and the next request,
-    stitched there, started backwards); ``speed`` (K+1,) m/s, longitudinal; ``accel`` (K,) m/s^2, longitudinal acceleration command;
-    ``sigma`` (K+1,) m along the path from the request's s0; ``states`` (K+1, n) and
+    stitched there, started backwards); ``speed`` (K+1,) m/s, longitudinal; ``accel`` (K,)
+    m/s^2, longitudinal acceleration command; ``sigma`` (K+1,) m along the path from the request's s0; ``states`` (K+1, n) and
     ``controls`` (K, m) in the planner model's own layout (``model`` names it).
     """
 
