@@ -119,8 +119,9 @@ class Plan:
     +-pi, and the heading sampled between two stages across the jump pointed up to pi away;
     the safety guard's emergency plans on a path heading along -x did, and the next request,
     stitched there, started backwards); ``speed`` (K+1,) m/s, longitudinal; ``accel`` (K,)
-    m/s^2, longitudinal acceleration command; ``sigma`` (K+1,) m along the path from the request's s0; ``states`` (K+1, n) and
-    ``controls`` (K, m) in the planner model's own layout (``model`` names it).
+    m/s^2, longitudinal acceleration command; ``sigma`` (K+1,) m along the path from the
+    request's s0; ``states`` (K+1, n) and ``controls`` (K, m) in the planner model's own
+    layout (``model`` names it).
     """
 
     t: np.ndarray
@@ -154,10 +155,10 @@ class Plan:
 
     def __post_init__(self):
         for name in (
-            "t", "xy", "heading", "speed", "accel", "sigma", "states", "controls", "speed_target",
+            "t", "xy", "speed", "accel", "sigma", "states", "controls", "speed_target",
         ):  # fmt: skip
             object.__setattr__(self, name, _frozen(getattr(self, name)))
-        object.__setattr__(self, "heading", _frozen(np.unwrap(self.heading)))
+        object.__setattr__(self, "heading", _frozen(np.unwrap(np.asarray(self.heading, float))))
 
     def sample(self, time: float) -> tuple[np.ndarray, float, float, float]:
         """(xy (2,), heading, speed, accel) at ``time`` (s), held at the ends. In between, the
