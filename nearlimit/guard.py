@@ -127,7 +127,12 @@ class SafetyGuard:
 
     def check(self, plan: Plan, request: PlanRequest) -> PlanCheck:
         return check_plan(
-            plan, self.path, self.half_width, request.obstacle_circles, self.car, self.margin
+            plan,
+            self.path,
+            self.half_width,
+            request.obstacle_circles + request.passed_circles,
+            self.car,
+            self.margin,
         )
 
     def _alternatives(self, request: PlanRequest, start: object):

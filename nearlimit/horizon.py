@@ -33,7 +33,7 @@ from typing import Literal
 import numpy as np
 
 from nearlimit.envelope import AccelerationEnvelope
-from nearlimit.obstacles import PlacedObstacle
+from nearlimit.obstacles import PlacedObstacle, left_behind
 from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
@@ -196,10 +196,10 @@ def prepare_request(
     speed_limit = np.sqrt(lateral_accel / np.maximum(kappa_lim, _KAPPA_FLOOR))
 
     lo, hi = s0 - config.obstacle_behind, s0 + window[1] + config.obstacle_ahead_extra
-    relevant = sorted(
-        (o for o in obstacles if _within(o, path, lo, hi, time, config.horizon)),
-        key=lambda o: abs(o.s - s0),
-    )
+    near = [o for o in obstacles if _within(o, path, lo, hi, time, config.horizon)]
+    times = time + np.linspace(0.0, config.horizon, round(config.horizon / config.step) + 1)
+    passed = [o for o in near if left_behind(o.obstacle, x[:2], float(x[DI.PSI]), times)]
+    relevant = sorted((o for o in near if o not in passed), key=lambda o: abs(o.s - s0))
     return PlanRequest(
         time=float(time),
         state=x,
@@ -221,6 +221,7 @@ def prepare_request(
         ),
         obstacle_sigma=tuple(float(o.s - s0) for o in relevant),
         obstacle_circles=tuple(o.obstacle for o in relevant),
+        passed_circles=tuple(o.obstacle for o in passed),
         road_half_width=float(road_half_width) if config.road_bounds else float("inf"),
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,

@@ -275,6 +275,25 @@ class PlacedObstacle:
     parabola: Parabola
 
 
+def left_behind(
+    obstacle: CircleObstacle,
+    position,
+    heading: float,
+    times,
+    margins: ParabolaMargins = ParabolaMargins(),
+) -> bool:
+    """Whether ``obstacle`` stays behind a car at ``position`` (2,) m heading ``heading`` rad
+    and out of its reach at every time of ``times`` (s), even if the car stood there: its
+    centre behind the line through the car's centre of gravity across the heading, and farther
+    from it than the obstacle's radius, the car's half diagonal and the safety distance.
+    (docs/design.md pitfall 47: such an obstacle's parabola would only push a car it can no
+    longer meet.)"""
+    centres = obstacle.centre_at(np.asarray(times, dtype=float)) - np.asarray(position)
+    ahead = centres @ np.array([np.cos(heading), np.sin(heading)])
+    reach = obstacle.radius + np.hypot(margins.half_length, margins.half_width) + margins.safety
+    return bool(np.all(ahead < 0.0) and np.all(np.hypot(*centres.T) > reach))
+
+
 def place_obstacle(
     obstacle: CircleObstacle,
     path: ReferencePath,

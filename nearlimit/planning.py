@@ -63,6 +63,8 @@ class PlanRequest:
     road_half_width: float = float("inf")  # m, drivable half width either side of the path
     obstacle_circles: tuple[CircleObstacle, ...] = ()  # the obstacles behind ``obstacles``
     # (same order), with their motion: centre_at(t) predicts each at any absolute time t, s
+    passed_circles: tuple[CircleObstacle, ...] = ()  # obstacles the car has left behind
+    # (nearlimit.obstacles.left_behind): no planner sees them, the safety guard checks them
     speed_target_cap: float = float("inf")  # m/s, no stage's speed target above it (0: a plan
     # that brakes to a stop, the safety guard's braking guess)
 

@@ -200,3 +200,17 @@ class _SideTaker(_Script):
                 message="braking" if braking else "other side",
             )
         return replace(_through_at_20(request), cost=5.0)
+
+
+def test_the_guard_checks_the_obstacles_left_behind(planners):
+    """An obstacle the planners no longer see (``passed_circles``) still fails a plan that
+    reaches it: put on the plan's own path 1 s ahead, the check names it."""
+    path = ReferencePath.from_segments([Straight(200.0)])
+    request = _request(path, 15.0, ())
+    guard = SafetyGuard(planners["nlp"], path, HALF_WIDTH, CAR)
+    plan = planners["nlp"].plan(request)
+    assert guard.check(plan, request).safe
+    xy, _, _, _ = plan.sample(1.0)
+    blocked = replace(request, passed_circles=(CircleObstacle(float(xy[0]), float(xy[1]), 0.5),))
+    verdict = guard.check(plan, blocked)
+    assert not verdict.safe and "obstacle 1" in verdict.reason

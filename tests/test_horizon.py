@@ -119,14 +119,29 @@ def test_horizon_past_the_end_continues_straight():
 def test_relevant_obstacles_are_those_in_the_window_nearest_first():
     placed = [
         place_obstacle(CircleObstacle(*PATH.offset_point(s, 0.4), 1.0), PATH)
-        for s in (150.0, 30.0, 60.0, 12.0)
+        for s in (150.0, 30.0, 60.0, 18.0, 12.0)
     ]
     request = prepare_request(
         _state_on_path(PATH, 20.0, 10.0), PATH, ENVELOPE, 1.0, obstacles=tuple(placed), s_hint=20.0
     )
     centres = [p.centre for p in request.obstacles]
     expected = [placed[3].parabola.centre, placed[1].parabola.centre, placed[2].parabola.centre]
-    assert centres == expected  # 12 m (8 m behind), 30 m, 60 m; 150 m is out of range
+    assert centres == expected  # 18 m (2 m behind, within reach), 30 m, 60 m; 150 m is too far
+    # 12 m, 8 m behind: farther than its radius, the car's half diagonal and the safety
+    # distance for the whole horizon, so left behind: no planner sees it, the guard checks it.
+    assert request.passed_circles == (placed[4].obstacle,)
+    assert request.obstacle_circles == tuple(placed[i].obstacle for i in (3, 1, 2))
+
+
+def test_an_obstacle_that_catches_up_is_not_left_behind():
+    """8 m behind a car at 10 m/s but moving at 12 m/s: within reach before 3 s, so the
+    planners keep seeing it."""
+    mover = CircleObstacle(*PATH.offset_point(12.0, 0.4), 1.0, vx=12.0)
+    placed = place_obstacle(mover, PATH)
+    request = prepare_request(
+        _state_on_path(PATH, 20.0, 10.0), PATH, ENVELOPE, 1.0, obstacles=(placed,), s_hint=20.0
+    )
+    assert request.obstacle_circles == (mover,) and request.passed_circles == ()
 
 
 def test_request_is_immutable():

@@ -11,6 +11,7 @@ from nearlimit.obstacles import (
     bounding_parabola,
     footprint_clearance,
     grown_half_sizes,
+    left_behind,
     passing_side,
     place_obstacle,
 )
@@ -106,3 +107,54 @@ def test_footprint_clearance_by_hand():
     assert footprint_clearance([0, 0], np.pi / 2, 2.0, 1.0, (0.0, 4.0), 1.0) == pytest.approx(1.0)
     # Overlap is negative.
     assert footprint_clearance([0, 0], 0.0, 2.0, 1.0, (2.5, 0.0), 1.0) == pytest.approx(-0.5)
+
+
+@given(
+    x=st.floats(-50, 50),
+    y=st.floats(-50, 50),
+    heading=st.floats(-np.pi, np.pi),
+    bearing=st.floats(np.pi / 2 + 0.01, 3 * np.pi / 2 - 0.01),
+    distance=st.floats(0.5, 30.0),
+    radius=st.floats(0.2, 3.0),
+    vx=st.floats(-15, 15),
+    vy=st.floats(-15, 15),
+    turn=st.floats(-np.pi, np.pi),
+    travelled=st.floats(0.0, 60.0),
+)
+def test_an_obstacle_left_behind_stays_clear_of_a_car_driving_forward(
+    x, y, heading, bearing, distance, radius, vx, vy, turn, travelled
+):
+    # Whatever left_behind says of an obstacle behind the car, a True must mean that the exact
+    # footprint, standing or driven straight ahead at any speed, at any heading the car may turn
+    # to where it stands, keeps the safety distance from it at every time of the horizon.
+    position = np.array([x, y])
+    centre = position + distance * np.array([np.cos(heading + bearing), np.sin(heading + bearing)])
+    obstacle = CircleObstacle(float(centre[0]), float(centre[1]), radius, vx, vy)
+    times = np.linspace(0.0, 3.0, 16)
+    if not left_behind(obstacle, position, heading, times, MARGINS):
+        return
+    forward = np.array([np.cos(heading), np.sin(heading)])
+    for t, fraction in zip(times, np.linspace(0.0, 1.0, len(times)), strict=True):
+        for xy, psi in (
+            (position, heading + turn),
+            (position + fraction * travelled * forward, heading),
+        ):
+            clearance = footprint_clearance(
+                xy, psi, MARGINS.half_length, MARGINS.half_width, obstacle.centre_at(t), radius
+            )
+            assert clearance > MARGINS.safety - 1e-9
+
+
+def test_left_behind_by_hand():
+    times = np.linspace(0.0, 3.0, 16)
+    car, heading = np.array([0.0, 0.0]), 0.0
+    reach = np.hypot(MARGINS.half_length, MARGINS.half_width) + MARGINS.safety
+    assert left_behind(CircleObstacle(-(reach + 1.0) - 0.01, 0.0, 1.0), car, heading, times)
+    assert not left_behind(CircleObstacle(-(reach + 1.0) + 0.01, 0.0, 1.0), car, heading, times)
+    assert not left_behind(CircleObstacle(10.0, 0.0, 1.0), car, heading, times)  # ahead
+    # 12 m behind, closing at 2.5 m/s: 4.5 m behind at the horizon's end, out of reach (3.69 m)
+    assert left_behind(CircleObstacle(-12.0, 0.0, 1.0, vx=2.5), car, heading, times)
+    # closing at 3 m/s it ends 3 m behind, within reach
+    assert not left_behind(CircleObstacle(-12.0, 0.0, 1.0, vx=3.0), car, heading, times)
+    # a car heading -x: the same obstacle at -12 m is ahead of it
+    assert not left_behind(CircleObstacle(-12.0, 0.0, 1.0), car, np.pi, times)
