@@ -8,7 +8,7 @@ trajectories, and one planning problem (the start state; the goal at the path's 
 :func:`load_commonroad` reads one back, or any CommonRoad file with one planning problem: the
 reference is the centre line of the route the CommonRoad route planner finds (trimmed to
 run from the start state to the goal), the half width the smallest distance from that centre
-line to either bound, and every obstacle the circle that covers its shape. Needs the
+line to either bound, and every obstacle the circles that cover its shape. Needs the
 ``commonroad`` extra; :func:`experiments.scenario.commonroad_support` imports this module
 and names the extra when it is missing.
 """
@@ -56,6 +56,7 @@ SAMPLE_SPACING = 0.05  # m, at most, between an imported path's samples (as near
 FOLD_TURN = np.radians(120.0)  # rad, a centre line turning more at one vertex folds back
 START_OFFSET_LIMIT = 0.5  # m, the imported start position at most this far from the centre line
 START_HEADING_LIMIT = 0.1  # rad, the imported start orientation at most this far from it
+COVER_ELONGATION = 1.5  # a shape at least this many times as long as wide gets several circles
 START_ROTATION_LIMIT = 0.01  # rad/s and rad: the imported start's yaw rate and slip angle, at most
 
 
@@ -220,7 +221,8 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
     is the start speed. ``half_width`` is the smallest distance from
     the path's samples to either bound of the route's lanelets, to the millimetre. ``duration`` is
     the latest time a goal state allows. Obstacles are circles that cover their shapes
-    (:func:`covering_circle`); a dynamic obstacle's trajectory becomes a
+    (:func:`covering_circles`: one, or several along a long shape), in the order of the
+    obstacles' ids and, within one, along its long side; a dynamic obstacle's trajectory becomes a
     :class:`~nearlimit.obstacles.SampledMotion`. Every problem is a ScenarioError naming
     the file and what is missing.
     """
@@ -249,7 +251,11 @@ def load_commonroad(path: str | Path, mu: float = DEFAULT_MU) -> Scenario:
     listed_obstacles = sorted(
         (*cr.static_obstacles, *cr.dynamic_obstacles), key=lambda o: o.obstacle_id
     )
-    obstacles = tuple(_imported_obstacle(o, cr.dt, start_step, source) for o in listed_obstacles)
+    obstacles = tuple(
+        circle
+        for o in listed_obstacles
+        for circle in _imported_obstacles(o, cr.dt, start_step, source)
+    )
     for kind, found in (
         ("environment", cr.environment_obstacle),
         ("phantom", cr.phantom_obstacle),
@@ -460,24 +466,39 @@ def _shape_geometry(shape: Shape):
     return shape.shapely_object
 
 
-def covering_circle(shape: Shape, where: str) -> tuple[np.ndarray, float]:
-    """(centre (2,) m, radius m) of a circle that covers ``shape``, in the shape's own frame.
+def covering_circles(shape: Shape, where: str) -> list[tuple[np.ndarray, float]]:
+    """[(centre (2,) m, radius m), ...]: circles that together cover ``shape``, in the shape's
+    own frame.
 
-    A Circle is itself; any other shape (a Rectangle, a Polygon, a ShapeGroup) gets its
-    smallest enclosing circle (shapely's ``minimum_bounding_circle``): a rectangle its
-    circumscribed circle, of radius half its diagonal. ScenarioError when the shape is empty
-    or a point.
+    A Circle is itself. Any other shape (a Rectangle, a Polygon, a ShapeGroup) whose minimum
+    rotated rectangle (shapely's ``oriented_envelope``) is at least ``COVER_ELONGATION`` times
+    as long as it is wide is covered by n = ceil(length / width) equal circles along that
+    rectangle, each the circumscribed circle of its share (a 4.5 m x 2 m car: three of
+    1.25 m, 0.25 m beyond its sides, where one would be 2.46 m and reach 1.46 m beyond them);
+    a rounder one gets its smallest enclosing circle (``minimum_bounding_circle``).
+    ScenarioError when the shape is empty or a point.
     """
     if isinstance(shape, Circle):
-        return np.asarray(shape.center, dtype=float), float(shape.radius)
+        return [(np.asarray(shape.center, dtype=float), float(shape.radius))]
     geometry = _shape_geometry(shape)
     radius = float(shapely.minimum_bounding_radius(geometry)) if not geometry.is_empty else 0.0
     if not radius > 0:
         raise ScenarioError(
             f"{where}: its {type(shape).__name__} shape is empty; no circle covers it"
         )
-    centre = shapely.minimum_bounding_circle(geometry).centroid
-    return np.array([centre.x, centre.y]), radius
+    corners = np.asarray(shapely.oriented_envelope(geometry).exterior.coords)[:4]
+    sides = np.diff(corners[:3], axis=0)  # two adjacent sides of the envelope
+    lengths = np.hypot(*sides.T)
+    long_side, width = sides[np.argmax(lengths)], float(lengths.min())
+    length = float(lengths.max())
+    if not (width > 0 and length >= COVER_ELONGATION * width):
+        centre = shapely.minimum_bounding_circle(geometry).centroid
+        return [(np.array([centre.x, centre.y]), radius)]
+    count = math.ceil(length / width - 1e-9)
+    middle = corners.mean(axis=0)
+    fractions = (np.arange(count) + 0.5) / count - 0.5  # along the long side
+    share_radius = float(math.hypot(length / (2 * count), width / 2))
+    return [(middle + f * long_side, share_radius) for f in fractions]
 
 
 def _placed(state, local: np.ndarray, where: str) -> np.ndarray:
@@ -498,12 +519,17 @@ def _placed(state, local: np.ndarray, where: str) -> np.ndarray:
     return position + np.array([c * local[0] - s * local[1], s * local[0] + c * local[1]])
 
 
-def _imported_obstacle(obstacle, dt: float, start_step: int, source: str) -> CircleObstacle:
+def _imported_obstacles(obstacle, dt: float, start_step: int, source: str) -> list[CircleObstacle]:
+    """The circles of one CommonRoad obstacle (:func:`covering_circles`), each placed, and
+    moving, with the obstacle's states."""
     where = f"{source}: obstacle {obstacle.obstacle_id}"
-    local, radius = covering_circle(obstacle.obstacle_shape, where)
+    circles = covering_circles(obstacle.obstacle_shape, where)
     if isinstance(obstacle, StaticObstacle):
-        x, y = _placed(obstacle.initial_state, local, where)
-        return CircleObstacle(float(x), float(y), radius)
+        placed = [_placed(obstacle.initial_state, local, where) for local, _ in circles]
+        return [
+            CircleObstacle(float(x), float(y), r)
+            for (x, y), (_, r) in zip(placed, circles, strict=True)
+        ]
     prediction = obstacle.prediction
     if not isinstance(prediction, TrajectoryPrediction):
         kind = "no prediction" if prediction is None else f"a {type(prediction).__name__}"
@@ -512,10 +538,13 @@ def _imported_obstacle(obstacle, dt: float, start_step: int, source: str) -> Cir
         )
     states = [obstacle.initial_state, *prediction.trajectory.state_list]
     times = np.array([(state.time_step - start_step) * dt for state in states], dtype=float)
-    centres = np.array([_placed(state, local, where) for state in states])
-    try:
-        motion = SampledMotion(times, centres)
-    except ValueError as err:
-        raise ScenarioError(f"{where}: its trajectory: {err}") from None
-    x, y = motion.centre_at(0.0)
-    return CircleObstacle(float(x), float(y), radius, trajectory=motion)
+    imported = []
+    for local, radius in circles:
+        centres = np.array([_placed(state, local, where) for state in states])
+        try:
+            motion = SampledMotion(times, centres)
+        except ValueError as err:
+            raise ScenarioError(f"{where}: its trajectory: {err}") from None
+        x, y = motion.centre_at(0.0)
+        imported.append(CircleObstacle(float(x), float(y), radius, trajectory=motion))
+    return imported

@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import experiments
 from experiments.cli import main
@@ -308,12 +310,14 @@ def test_a_handwritten_file_gives_its_route_width_start_goal_and_time():
 
 @needs_commonroad
 def test_a_handwritten_file_gives_circles_that_cover_each_shape():
-    parked, debris, car = load_scenario(HANDWRITTEN).obstacles  # in the order of their ids
-    # a 4.5 m x 2 m rectangle: its circumscribed circle
-    assert (parked.x, parked.y) == pytest.approx((30.0, -1.5))
-    assert parked.radius == pytest.approx(math.hypot(4.5, 2.0) / 2) and not parked.moving
-    # the triangle (-1, -0.5), (1, -0.5), (0, 1), turned by pi/8: its circumcircle (acute),
-    # centre (0, -1/12) in its own frame, radius 13/12
+    obstacles = load_scenario(HANDWRITTEN).obstacles  # in the order of their ids
+    parked, debris, car = obstacles[:3], obstacles[3], obstacles[4:]
+    # a 4.5 m x 2 m rectangle: ceil(4.5 / 2) = 3 circles along it, each around 1.5 m x 2 m
+    assert [(o.x, o.y) for o in parked] == pytest.approx([(28.5, -1.5), (30.0, -1.5), (31.5, -1.5)])
+    for o in parked:
+        assert o.radius == pytest.approx(math.hypot(0.75, 1.0)) and not o.moving
+    # the triangle (-1, -0.5), (1, -0.5), (0, 1), turned by pi/8 (2 m x 1.5 m, round enough
+    # for one circle): its circumcircle (acute), centre (0, -1/12) in its own frame, radius 13/12
     where = np.array(
         [60 + 48.75 * math.cos(math.radians(-67.5)), 50 + 48.75 * math.sin(math.radians(-67.5))]
     )
@@ -321,14 +325,53 @@ def test_a_handwritten_file_gives_circles_that_cover_each_shape():
     centre = where + (-1 / 12) * np.array([-math.sin(turn), math.cos(turn)])
     assert (debris.x, debris.y) == pytest.approx(tuple(centre), abs=2e-4)
     assert debris.radius == pytest.approx(13 / 12, rel=1e-6) and not debris.moving
-    # a 4 m x 1.8 m car whose rectangle sits 1 m ahead of its reference point, on its trajectory
-    assert car.moving and car.radius == pytest.approx(math.hypot(2.0, 0.9))
+    # a 4 m x 1.8 m car whose rectangle sits 1 m ahead of its reference point, on its
+    # trajectory: three circles around 4/3 m x 1.8 m shares, the middle one on its centre
+    middle = car[1]
+    assert all(o.moving and o.radius == pytest.approx(math.hypot(2 / 3, 0.9)) for o in car)
     for k in (0, 7, 20):
-        assert car.centre_at(k * DT) == pytest.approx(_trajectory_centre(k), abs=2e-4)
-    assert car.centre_at(0.35) == pytest.approx(
+        assert middle.centre_at(k * DT) == pytest.approx(_trajectory_centre(k), abs=2e-4)
+        ends = [o.centre_at(k * DT) - middle.centre_at(k * DT) for o in (car[0], car[2])]
+        assert np.hypot(*np.transpose(ends)) == pytest.approx([4 / 3, 4 / 3], abs=2e-4)
+        assert ends[0] == pytest.approx(-ends[1], abs=2e-4)
+    assert middle.centre_at(0.35) == pytest.approx(
         (_trajectory_centre(3) + _trajectory_centre(4)) / 2, abs=2e-4
     )
-    assert car.centre_at(5.0) == pytest.approx(_trajectory_centre(20), abs=2e-4)  # held after 2 s
+    assert middle.centre_at(5.0) == pytest.approx(_trajectory_centre(20), abs=2e-4)  # held
+
+
+@needs_commonroad
+@settings(deadline=None)
+@given(
+    length=st.floats(0.2, 20.0),
+    width=st.floats(0.2, 4.0),
+    orientation=st.floats(-math.pi, math.pi),
+    u=st.floats(-0.5, 0.5),
+    v=st.floats(-0.5, 0.5),
+)
+def test_the_circles_cover_a_rectangle_and_a_long_one_closely(length, width, orientation, u, v):
+    from commonroad.geometry.shape import Rectangle
+
+    from experiments.commonroad_scenario import COVER_ELONGATION, covering_circles
+
+    circles = covering_circles(Rectangle(length, width, np.array([1.0, -2.0]), orientation), "t")
+    c, s = math.cos(orientation), math.sin(orientation)
+    # a point of the rectangle, and its corners
+    points = [(u * length, v * width)] + [
+        (a * length / 2, b * width / 2) for a in (-1, 1) for b in (-1, 1)
+    ]
+    for p, q in points:
+        point = np.array([1.0 + c * p - s * q, -2.0 + s * p + c * q])
+        assert min(np.hypot(*(point - centre)) - radius for centre, radius in circles) <= 1e-9
+    single = math.hypot(length, width) / 2
+    assert all(radius <= single + 1e-9 for _, radius in circles)
+    long, short = max(length, width), min(length, width)
+    if long >= COVER_ELONGATION * short:
+        # no circle reaches farther than (sqrt(2) - 1) / 2 of the width beyond the long sides
+        assert len(circles) == math.ceil(long / short - 1e-9)
+        assert all(radius <= short / math.sqrt(2) + 1e-9 for _, radius in circles)
+    else:
+        assert len(circles) == 1
 
 
 def _planning_problem(text: str) -> str:
