@@ -38,6 +38,7 @@ from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
 from nearlimit.reference import PiecewisePolynomial, fit_polynomial, fit_spline_uniform
+from nearlimit.shared_sides import shared_sides
 from nearlimit.swerve import (
     SWERVE_BRAKING_SHARE,
     SWERVE_SHARE,
@@ -79,6 +80,8 @@ class HorizonConfig:
     # the planners see no road edge, as in the paper; the safety guard still checks it)
     swerve_parabolas: bool = True  # obstacles' parabolas opened to the car's speed
     # (nearlimit.swerve); False: each placed obstacle's own parabola, as in the paper
+    shared_sides: bool = True  # obstacles side by side along the path passed on one side
+    # (nearlimit.shared_sides); False: each on the side its own offset gives
 
     def __post_init__(self):
         if not (self.horizon > 0 and self.step > 0):
@@ -134,6 +137,14 @@ def _within(
     return lo <= float(s_end) <= hi or (placed.s - lo) * (float(s_end) - lo) < 0
 
 
+def _car_reach(v0: float, a_max: float, a_min: float, t: np.ndarray) -> np.ndarray:
+    """(K, 2) m: the nearest and farthest arc length from s0 a car at v0 m/s reaches after
+    t (K,) s, braking at a_min (< 0) to a stop or accelerating at a_max m/s^2."""
+    stop = v0 / max(-a_min, 1e-9)
+    nearest = v0 * np.minimum(t, stop) + 0.5 * a_min * np.minimum(t, stop) ** 2
+    return np.column_stack([nearest, v0 * t + 0.5 * max(a_max, 0.0) * t**2])
+
+
 def prepare_request(
     state,
     path: ReferencePath,
@@ -162,7 +173,7 @@ def prepare_request(
     if not mu > 0:
         raise ValueError(f"road friction mu must be > 0, got {mu}")
     env = envelope.scaled(mu)
-    s0, _ = path.project(x[:2], s_hint=s_hint)
+    s0, car_lateral = path.project(x[:2], s_hint=s_hint)
     s0 = float(s0)
     v0 = max(float(x[DI.VX]), 0.0)
     a_max = float(env.a_max(v0))
@@ -200,6 +211,11 @@ def prepare_request(
     times = time + np.linspace(0.0, config.horizon, round(config.horizon / config.step) + 1)
     passed = [o for o in near if left_behind(o.obstacle, x[:2], float(x[DI.PSI]), times)]
     relevant = sorted((o for o in near if o not in passed), key=lambda o: abs(o.s - s0))
+    if config.shared_sides:
+        car_sigma = _car_reach(v0, a_max, float(env.a_min(v0)), times - time)
+        relevant = shared_sides(
+            relevant, s0, time, times, car_sigma, float(car_lateral), road_half_width
+        )
     return PlanRequest(
         time=float(time),
         state=x,

@@ -274,3 +274,11 @@ def test_in_a_swerve_zone_the_targets_brake_at_the_swerves_share():
     assert np.all(decelerations(near)[both] <= SWERVE_BRAKING_SHARE + 1e-9)
     assert np.max(decelerations(clear)[both]) > SWERVE_BRAKING_SHARE + 0.1
     assert np.max(decelerations(clear)) <= STAGE_BRAKING_SHARE + 1e-9
+
+
+def test_the_cars_reach_brakes_to_a_stop_and_accelerates():
+    from nearlimit.horizon import _car_reach
+
+    reach = _car_reach(10.0, 2.0, -5.0, np.array([0.0, 1.0, 3.0]))
+    # braking at 5 m/s^2 stops after 2 s, 10 m; accelerating at 2 m/s^2 covers 10 t + t^2
+    assert reach == pytest.approx(np.array([[0.0, 0.0], [7.5, 11.0], [10.0, 39.0]]))
