@@ -209,7 +209,9 @@ def prepare_request(
     lo, hi = s0 - config.obstacle_behind, s0 + window[1] + config.obstacle_ahead_extra
     near = [o for o in obstacles if _within(o, path, lo, hi, time, config.horizon)]
     times = time + np.linspace(0.0, config.horizon, round(config.horizon / config.step) + 1)
-    passed = [o for o in near if left_behind(o.obstacle, x[:2], float(x[DI.PSI]), times)]
+    passed = [
+        o for o in near if o.s < s0 and left_behind(o.obstacle, x[:2], float(x[DI.PSI]), times)
+    ]
     relevant = sorted((o for o in near if o not in passed), key=lambda o: abs(o.s - s0))
     if config.shared_sides:
         car_sigma = _car_reach(v0, a_max, float(env.a_min(v0)), times - time)

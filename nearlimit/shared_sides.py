@@ -40,35 +40,53 @@ def predicted_path_coordinates(
     """(sigma (K,), lateral (K,)) m of an obstacle at ``times`` (s, absolute): its arc length
     relative to ``s0`` and its offset from the path, moved along and across the path's
     tangent at where it stands at ``time``."""
-    parabola = placed.parabola
-    tangent = np.array([np.cos(parabola.axis_heading), np.sin(parabola.axis_heading)])
-    normal = np.array([-tangent[1], tangent[0]])
-    shift = placed.obstacle.centre_at(times) - placed.obstacle.centre_at(time)
-    return placed.s - s0 + shift @ tangent, placed.lateral_offset + shift @ normal
+    sigma, lateral = placed.s - s0, placed.lateral_offset
+    if not placed.obstacle.moving:
+        return np.full(len(times), sigma), np.full(len(times), lateral)
+    heading = placed.parabola.axis_heading
+    tangent = np.array([np.cos(heading), np.sin(heading)])
+    centres = placed.obstacle.centre_at(np.append(time, times))
+    shift = centres[1:] - centres[0]
+    return sigma + shift @ tangent, lateral + shift @ np.array([-tangent[1], tangent[0]])
 
 
-def _conflicts(
-    first: PlacedObstacle, second: PlacedObstacle, coordinates, car_sigma: np.ndarray
-) -> int | None:
-    """The first stage at which two obstacles overlapping along the path, where the car may
-    be by then (``car_sigma`` (K, 2) m, its nearest and farthest arc length), are passed on
-    opposite sides through no slot between them, None if none: the car cannot be on both
-    sides at once, and between them only where their vertices leave room."""
-    if first.parabola.side == second.parabola.side:
-        return None
-    (sigma_a, lateral_a), (sigma_b, lateral_b) = coordinates
-    reach = first.parabola.half_length + second.parabola.half_length
-    eta_a, eta_b = first.parabola.vertex_offset, second.parabola.vertex_offset
-    # between them: the upper one passed on its right, the lower on its left
-    a_upper = lateral_a >= lateral_b
-    between = np.where(a_upper, first.parabola.side == -1, second.parabola.side == -1)
-    slot = np.where(
-        a_upper, lateral_a - eta_a - lateral_b - eta_b, lateral_b - eta_b - lateral_a - eta_a
+def _conflict_stages(
+    sides: np.ndarray,
+    sigma: np.ndarray,
+    lateral: np.ndarray,
+    parabolas: tuple[np.ndarray, np.ndarray],
+    car_sigma: np.ndarray,
+) -> np.ndarray:
+    """(n, n): for each pair of obstacles, the first stage at which they overlap along the
+    path where the car may be by then (``car_sigma`` (K, 2) m, its nearest and farthest arc
+    length) and are passed on opposite sides (``sides`` (n,)) through no slot between them;
+    -1 where they never do. The car cannot be on both sides of them at once, and between them
+    only where their vertices leave room. ``sigma``, ``lateral`` (n, K) m are their predicted
+    path coordinates, ``parabolas`` their vertex offsets and half lengths (n,) m."""
+    vertex, half = parabolas
+    reach = (half[:, None] + half[None, :])[..., None]  # (n, n, 1)
+    lower = np.minimum(sigma[:, None], sigma[None, :]) - reach
+    upper = np.maximum(sigma[:, None], sigma[None, :]) + reach
+    near = (lower <= car_sigma[:, 1]) & (upper >= car_sigma[:, 0])
+    overlap = np.abs(sigma[:, None] - sigma[None, :]) < reach
+    # between them: the one above passed on its right, the one below on its left
+    i_above = lateral[:, None] >= lateral[None, :]
+    between = np.where(i_above, sides[:, None, None] == -1, sides[None, :, None] == -1)
+    slot = (
+        np.abs(lateral[:, None] - lateral[None, :]) - (vertex[:, None] + vertex[None, :])[..., None]
     )
-    near = np.minimum(sigma_a, sigma_b) - reach <= car_sigma[:, 1]
-    near &= np.maximum(sigma_a, sigma_b) + reach >= car_sigma[:, 0]
-    conflict = near & (np.abs(sigma_a - sigma_b) < reach) & ~(between & (slot > 0))
-    return int(np.argmax(conflict)) if conflict.any() else None
+    opposite = (sides[:, None] != sides[None, :])[..., None]
+    conflict = opposite & near & overlap & ~(between & (slot > 0))
+    return np.where(conflict.any(axis=2), np.argmax(conflict, axis=2), -1)
+
+
+def _may_conflict(sides: np.ndarray, sigma: np.ndarray, half: np.ndarray) -> bool:
+    """Whether any two obstacles on opposite sides come within their half lengths ``half``
+    (n,) m of each other's arc-length range ``sigma`` (n, K) m (a quick test that most
+    requests, their obstacles tens of metres apart, pass)."""
+    low, high = sigma.min(axis=1) - half, sigma.max(axis=1) + half
+    close = (low[:, None] < high[None, :]) & (low[None, :] < high[:, None])
+    return bool(np.any(close & (sides[:, None] != sides[None, :])))
 
 
 def _find(root: list[int], i: int) -> int:
@@ -78,14 +96,13 @@ def _find(root: list[int], i: int) -> int:
 
 
 def _group_side(
-    group: list[PlacedObstacle], lateral: list[float], car_lateral: float, road_half_width: float
+    lateral: np.ndarray, vertex: np.ndarray, car_lateral: float, road_half_width: float
 ) -> int:
-    """+1 (left) or -1 (right): of the sides where the group's vertices leave the car room
+    """+1 (left) or -1 (right) for a group of obstacles at offsets ``lateral`` (m,) m with
+    vertex offsets ``vertex`` (m,) m: of the sides where their vertices leave the car room
     inside the road's corridor, the one nearer the car's own offset; when neither leaves room,
     the roomier one."""
-    pairs = list(zip(group, lateral, strict=True))
-    left_edge = max(lat + o.parabola.vertex_offset for o, lat in pairs)
-    right_edge = min(lat - o.parabola.vertex_offset for o, lat in pairs)
+    left_edge, right_edge = float(np.max(lateral + vertex)), float(np.min(lateral - vertex))
     corridor = road_half_width - corridor_inset(CAR)
     room_left, room_right = corridor - left_edge, corridor + right_edge
     if min(room_left, room_right) >= 0 or not np.isfinite(road_half_width):
@@ -108,31 +125,35 @@ def shared_sides(
     reached by each (a conflict counts only where the car may be beside it by then);
     ``car_lateral`` m is the car's offset from the path, ``road_half_width`` m (infinite: no
     edges) the road's."""
+    if len(obstacles) < 2:
+        return list(obstacles)
     coordinates = [predicted_path_coordinates(o, s0, time, times) for o in obstacles]
-    result, root, stage = list(obstacles), list(range(len(obstacles))), {}
+    sigma, lateral = (np.array([c[axis] for c in coordinates]) for axis in (0, 1))
+    vertex = np.array([o.parabola.vertex_offset for o in obstacles])
+    parabolas = (vertex, np.array([o.parabola.half_length for o in obstacles]))
+    sides = np.array([o.parabola.side for o in obstacles])
+    if not _may_conflict(sides, sigma, parabolas[1]):
+        return list(obstacles)
+    root, stage = list(range(len(obstacles))), np.full(len(obstacles), len(times))
     while True:  # a group's side can set it against another obstacle: join them and again
-        joined = False
-        for i in range(len(result)):
-            for j in range(i + 1, len(result)):
-                pair = (coordinates[i], coordinates[j])
-                k = _conflicts(result[i], result[j], pair, car_sigma)
-                if k is None:
-                    continue
-                stage[i], stage[j] = min(stage.get(i, k), k), min(stage.get(j, k), k)
-                root[_find(root, i)] = _find(root, j)
-                joined = True
-        if not joined:
-            return result
+        stages = _conflict_stages(sides, sigma, lateral, parabolas, car_sigma)
+        pairs = np.argwhere(np.triu(stages >= 0, 1))
+        if len(pairs) == 0:
+            return [_on_side(o, int(side)) for o, side in zip(obstacles, sides, strict=True)]
+        for i, j in pairs:
+            stage[[i, j]] = np.minimum(stage[[i, j]], stages[i, j])
+            root[_find(root, i)] = _find(root, j)
         for group in _members(root):
-            lateral = [float(coordinates[i][1][stage[i]]) for i in group]
-            members = [obstacles[i] for i in group]
-            side = _group_side(members, lateral, car_lateral, road_half_width)
-            for i in group:
-                p = obstacles[i].parabola
-                flipped = moved(p, p.centre, p.axis_heading, side)
-                result[i] = (
-                    obstacles[i] if p.side == side else replace(obstacles[i], parabola=flipped)
-                )
+            at_stage = lateral[group, stage[group]]
+            sides[group] = _group_side(at_stage, vertex[group], car_lateral, road_half_width)
+
+
+def _on_side(placed: PlacedObstacle, side: int) -> PlacedObstacle:
+    """The placed obstacle with its parabola on ``side`` (itself when it is there already)."""
+    p = placed.parabola
+    if p.side == side:
+        return placed
+    return replace(placed, parabola=moved(p, p.centre, p.axis_heading, side))
 
 
 def _members(root: list[int]) -> list[list[int]]:
