@@ -313,6 +313,7 @@ def run_closed_loop(
                 s_hint=s,
                 config=config.horizon,
                 road_half_width=half_width,
+                margins=margins,
             )
             solve_start = wallclock.perf_counter()
             solved = planner.plan(request)

@@ -194,6 +194,7 @@ def prepare_recorded(row: RecordedRequest, case: BenchCase, envelope):
         time=row.time,
         s_hint=row.s_hint,
         road_half_width=case.scenario.half_width,
+        margins=case.margins,
     )
 
 

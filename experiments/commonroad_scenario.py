@@ -475,8 +475,8 @@ def covering_circles(shape: Shape, where: str) -> list[tuple[np.ndarray, float]]
     as long as it is wide is covered by n = ceil(length / width) equal circles along that
     rectangle, each the circumscribed circle of its share (a 4.5 m x 2 m car: three of
     1.25 m, 0.25 m beyond its sides, where one would be 2.46 m and reach 1.46 m beyond them);
-    a rounder one gets its smallest enclosing circle (``minimum_bounding_circle``).
-    ScenarioError when the shape is empty or a point.
+    a rounder one, or one without area (a segment), gets its smallest enclosing circle
+    (``minimum_bounding_circle``). ScenarioError when the shape is empty or a point.
     """
     if isinstance(shape, Circle):
         return [(np.asarray(shape.center, dtype=float), float(shape.radius))]
@@ -486,19 +486,27 @@ def covering_circles(shape: Shape, where: str) -> list[tuple[np.ndarray, float]]
         raise ScenarioError(
             f"{where}: its {type(shape).__name__} shape is empty; no circle covers it"
         )
-    corners = np.asarray(shapely.oriented_envelope(geometry).exterior.coords)[:4]
+    envelope = shapely.oriented_envelope(geometry)
+    if not isinstance(envelope, shapely.Polygon):  # a shape without area: a segment
+        return [_enclosing_circle(geometry, radius)]
+    corners = np.asarray(envelope.exterior.coords)[:4]
     sides = np.diff(corners[:3], axis=0)  # two adjacent sides of the envelope
     lengths = np.hypot(*sides.T)
     long_side, width = sides[np.argmax(lengths)], float(lengths.min())
     length = float(lengths.max())
-    if not (width > 0 and length >= COVER_ELONGATION * width):
-        centre = shapely.minimum_bounding_circle(geometry).centroid
-        return [(np.array([centre.x, centre.y]), radius)]
+    if not (width > 0 and length >= COVER_ELONGATION * width * (1 - 1e-9)):
+        return [_enclosing_circle(geometry, radius)]
     count = math.ceil(length / width - 1e-9)
     middle = corners.mean(axis=0)
     fractions = (np.arange(count) + 0.5) / count - 0.5  # along the long side
     share_radius = float(math.hypot(length / (2 * count), width / 2))
     return [(middle + f * long_side, share_radius) for f in fractions]
+
+
+def _enclosing_circle(geometry, radius: float) -> tuple[np.ndarray, float]:
+    """(centre (2,) m, ``radius`` m): the smallest circle enclosing ``geometry``."""
+    centre = shapely.minimum_bounding_circle(geometry).centroid
+    return np.array([centre.x, centre.y]), radius
 
 
 def _placed(state, local: np.ndarray, where: str) -> np.ndarray:

@@ -29,8 +29,9 @@ class Setup:
 def paper_setup() -> Setup:
     """Algorithm 1 and section V as the paper reads: a quintic fit on [s0, s0 + v0 T],
     kappa_max and v_max = sqrt(mu g / kappa_max) from the fit, plans from the measured state,
-    the look-ahead PID without a friction cap, planners that see no road edge and parabolas
-    that are not opened to the swerve."""
+    the look-ahead PID without a friction cap, planners that see no road edge, parabolas
+    that are not opened to the swerve, each obstacle on its own side and every obstacle in
+    the window kept."""
     return Setup(
         controller="paper",
         stitching=False,
@@ -46,5 +47,7 @@ def paper_setup() -> Setup:
             lateral_limit="paper",
             road_bounds=False,
             swerve_parabolas=False,
+            shared_sides=False,
+            drop_passed=False,
         ),
     )

@@ -44,6 +44,8 @@ SETUP_FLAGS = {  # sweep-file key -> Setup field the flag turns off
 HORIZON_FLAGS = {  # sweep-file key -> HorizonConfig field the flag turns off
     "no-road-bounds": "road_bounds",
     "no-swerve-parabolas": "swerve_parabolas",
+    "no-shared-sides": "shared_sides",
+    "keep-passed-obstacles": "drop_passed",
 }
 SETUP_KEYS = {
     "name",

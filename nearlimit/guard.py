@@ -61,12 +61,23 @@ PREFERENCE = {"braking guess": 1, "other side": 2}  # the other starts are 0: th
 
 
 def other_side(request: PlanRequest) -> PlanRequest | None:
-    """The request with its nearest obstacle passed on the other side (None without one)."""
+    """The request with its nearest obstacle passed on the other side (None without one),
+    and with it every obstacle on its side that overlaps it along the path where they stand
+    (:mod:`nearlimit.shared_sides`: flipped alone it would ask the car between them; a
+    request without ``obstacle_sigma`` flips the nearest alone)."""
     if not request.obstacles:
         return None
-    nearest = request.obstacles[0]
-    flipped = moved(nearest, nearest.centre, nearest.axis_heading, side=-nearest.side)
-    return replace(request, obstacles=(flipped, *request.obstacles[1:]))
+    nearest, sigma = request.obstacles[0], request.obstacle_sigma
+    partners = [
+        i
+        for i, p in enumerate(request.obstacles)
+        if p.side == nearest.side and abs(sigma[i] - sigma[0]) < p.half_length + nearest.half_length
+    ]
+    flipped = list(request.obstacles)
+    for i in partners:
+        p = flipped[i]
+        flipped[i] = moved(p, p.centre, p.axis_heading, side=-p.side)
+    return replace(request, obstacles=tuple(flipped))
 
 
 def braking_targets(request: PlanRequest) -> PlanRequest:

@@ -32,8 +32,9 @@ from typing import Literal
 
 import numpy as np
 
+from nearlimit.corridor import ROAD_MARGIN
 from nearlimit.envelope import AccelerationEnvelope
-from nearlimit.obstacles import PlacedObstacle, left_behind
+from nearlimit.obstacles import ParabolaMargins, PlacedObstacle, left_behind
 from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
@@ -48,6 +49,7 @@ from nearlimit.swerve import (
 )
 from numerics.constants import GRAVITY
 
+DEFAULT_MARGINS = ParabolaMargins()  # the default car's (nearlimit.car)
 _KAPPA_FLOOR = 1e-6  # 1/m, below this a path counts as straight (v_max = sqrt(beta / 1e-6))
 # The MPCs' per-stage speed targets (docs/design.md pitfalls 4 and 44; 0.65 and 0.95 until the
 # plans were driven on their own curve, pitfall 43):
@@ -82,6 +84,8 @@ class HorizonConfig:
     # (nearlimit.swerve); False: each placed obstacle's own parabola, as in the paper
     shared_sides: bool = True  # obstacles side by side along the path passed on one side
     # (nearlimit.shared_sides); False: each on the side its own offset gives
+    drop_passed: bool = True  # obstacles the car has left behind leave the planners' list
+    # (nearlimit.obstacles.left_behind; the guard still checks them); False: kept
 
     def __post_init__(self):
         if not (self.horizon > 0 and self.step > 0):
@@ -155,13 +159,16 @@ def prepare_request(
     s_hint: float | None = None,
     config: HorizonConfig = HorizonConfig(),
     road_half_width: float = float("inf"),
+    margins: ParabolaMargins = DEFAULT_MARGINS,
 ) -> PlanRequest:
     """Algorithm 1, lines 1-8, for a double-integrator state (6,) [X, Y, psi, v_x, v_y, v_psi].
 
     ``envelope`` is the envelope at its own mu_ref; it is scaled to ``mu`` here. ``s_hint``
     (m) keeps the closest-point search on the right branch of a path that comes back near
     itself (pass the previous s0). ``road_half_width`` (m) is the road's drivable half width
-    (the planners' corridor, :mod:`nearlimit.corridor`; infinite: no edges). Raises ValueError naming the problem for a non-finite
+    (the planners' corridor, :mod:`nearlimit.corridor`; infinite: no edges). ``margins``
+    are the car's, as its obstacles were placed with (the reach of an obstacle left behind,
+    the corridor that weighs shared passing sides: docs/design.md pitfall 47). Raises ValueError naming the problem for a non-finite
     state or a non-positive mu.
     """
     x = np.asarray(state, dtype=float)
@@ -209,15 +216,19 @@ def prepare_request(
     lo, hi = s0 - config.obstacle_behind, s0 + window[1] + config.obstacle_ahead_extra
     near = [o for o in obstacles if _within(o, path, lo, hi, time, config.horizon)]
     times = time + np.linspace(0.0, config.horizon, round(config.horizon / config.step) + 1)
-    passed = [
-        o for o in near if o.s < s0 and left_behind(o.obstacle, x[:2], float(x[DI.PSI]), times)
+    behind = [
+        config.drop_passed
+        and o.s < s0
+        and left_behind(o.obstacle, x[:2], float(x[DI.PSI]), times, margins)
+        for o in near
     ]
-    relevant = sorted((o for o in near if o not in passed), key=lambda o: abs(o.s - s0))
+    passed = [o for o, gone in zip(near, behind, strict=True) if gone]
+    kept = [o for o, gone in zip(near, behind, strict=True) if not gone]
+    relevant = sorted(kept, key=lambda o: abs(o.s - s0))
     if config.shared_sides:
         car_sigma = _car_reach(v0, a_max, float(env.a_min(v0)), times - time)
-        relevant = shared_sides(
-            relevant, s0, time, times, car_sigma, float(car_lateral), road_half_width
-        )
+        corridor = road_half_width - (margins.half_width + ROAD_MARGIN)
+        relevant = shared_sides(relevant, s0, time, times, car_sigma, float(car_lateral), corridor)
     return PlanRequest(
         time=float(time),
         state=x,

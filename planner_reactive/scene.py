@@ -63,7 +63,8 @@ def collision_checker(
     margin: float,
     road: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
 ):
-    """A ``pycrcc.CollisionChecker`` in ``frame`` with the request's obstacles grown by
+    """A ``pycrcc.CollisionChecker`` in ``frame`` with the request's obstacles (those left
+    behind too: its samples are checked against circles, not parabolas) grown by
     ``margin`` m, at time step i = 0..``steps`` being ``request.time + i dt`` s, and the
     outline of ``road`` (left border, centre line, right border, (n, 2) m each, in ``frame``)
     when given."""
@@ -71,7 +72,7 @@ def collision_checker(
 
     checker = pycrcc.CollisionChecker()
     times = request.time + dt * np.arange(steps + 1)
-    for circle in request.obstacle_circles:
+    for circle in request.obstacle_circles + request.passed_circles:
         radius = circle.radius + margin
         if not circle.moving:
             x, y = frame.to_local(circle.centre_at(request.time))

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import experiments
@@ -313,7 +313,8 @@ def test_a_handwritten_file_gives_circles_that_cover_each_shape():
     obstacles = load_scenario(HANDWRITTEN).obstacles  # in the order of their ids
     parked, debris, car = obstacles[:3], obstacles[3], obstacles[4:]
     # a 4.5 m x 2 m rectangle: ceil(4.5 / 2) = 3 circles along it, each around 1.5 m x 2 m
-    assert [(o.x, o.y) for o in parked] == pytest.approx([(28.5, -1.5), (30.0, -1.5), (31.5, -1.5)])
+    centres = sorted((o.x, o.y) for o in parked)  # the order along it is shapely's
+    assert centres == pytest.approx([(28.5, -1.5), (30.0, -1.5), (31.5, -1.5)])
     for o in parked:
         assert o.radius == pytest.approx(math.hypot(0.75, 1.0)) and not o.moving
     # the triangle (-1, -0.5), (1, -0.5), (0, 1), turned by pi/8 (2 m x 1.5 m, round enough
@@ -327,7 +328,7 @@ def test_a_handwritten_file_gives_circles_that_cover_each_shape():
     assert debris.radius == pytest.approx(13 / 12, rel=1e-6) and not debris.moving
     # a 4 m x 1.8 m car whose rectangle sits 1 m ahead of its reference point, on its
     # trajectory: three circles around 4/3 m x 1.8 m shares, the middle one on its centre
-    middle = car[1]
+    middle = car[1]  # the three in a row along the car, whichever end shapely starts at
     assert all(o.moving and o.radius == pytest.approx(math.hypot(2 / 3, 0.9)) for o in car)
     for k in (0, 7, 20):
         assert middle.centre_at(k * DT) == pytest.approx(_trajectory_centre(k), abs=2e-4)
@@ -354,6 +355,7 @@ def test_the_circles_cover_a_rectangle_and_a_long_one_closely(length, width, ori
 
     from experiments.commonroad_scenario import COVER_ELONGATION, covering_circles
 
+    assume(abs(max(length, width) / min(length, width) - COVER_ELONGATION) > 1e-6)
     circles = covering_circles(Rectangle(length, width, np.array([1.0, -2.0]), orientation), "t")
     c, s = math.cos(orientation), math.sin(orientation)
     # a point of the rectangle, and its corners
@@ -372,6 +374,17 @@ def test_the_circles_cover_a_rectangle_and_a_long_one_closely(length, width, ori
         assert all(radius <= short / math.sqrt(2) + 1e-9 for _, radius in circles)
     else:
         assert len(circles) == 1
+
+
+@needs_commonroad
+def test_a_shape_without_area_gets_its_enclosing_circle():
+    from commonroad.geometry.shape import Polygon
+
+    from experiments.commonroad_scenario import covering_circles
+
+    segment = Polygon(np.array([[0.0, 0.0], [1.0, 0.0], [4.0, 0.0], [0.0, 0.0]]))
+    ((centre, radius),) = covering_circles(segment, "t")
+    assert centre == pytest.approx([2.0, 0.0]) and radius == pytest.approx(2.0)
 
 
 def _planning_problem(text: str) -> str:

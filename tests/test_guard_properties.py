@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from closed_loop.car import car_geometry
 from nearlimit.envelope import identified_envelope
 from nearlimit.fallback import braking_plan
-from nearlimit.guard import CHECK_MARGIN, SafetyGuard, braking_targets
+from nearlimit.guard import CHECK_MARGIN, SafetyGuard, braking_targets, other_side
 from nearlimit.horizon import prepare_request
 from nearlimit.obstacles import CircleObstacle, PathMotion, place_obstacle
 from nearlimit.path import Arc, ReferencePath, Straight
@@ -214,3 +214,20 @@ def test_the_guard_checks_the_obstacles_left_behind(planners):
     blocked = replace(request, passed_circles=(CircleObstacle(float(xy[0]), float(xy[1]), 0.5),))
     verdict = guard.check(plan, blocked)
     assert not verdict.safe and "obstacle 1" in verdict.reason
+
+
+def test_the_other_side_flips_the_obstacles_that_overlap_the_nearest():
+    """Two obstacles left of the path 2 m apart (their shapes overlap along it) are both
+    passed on the right; the other side passes both on the left, and a third 23 m on keeps
+    its side."""
+    path = ReferencePath.from_segments([Straight(200.0)])
+    obstacles = (
+        CircleObstacle(30.0, 0.5, 0.6),
+        CircleObstacle(32.0, 0.4, 0.6),
+        CircleObstacle(55.0, 0.3, 0.6),
+    )
+    request = _request(path, 10.0, obstacles)
+    assert [p.side for p in request.obstacles] == [-1, -1, -1]
+    flipped = other_side(request)
+    assert [p.side for p in flipped.obstacles] == [1, 1, -1]
+    assert [p.centre for p in flipped.obstacles] == [p.centre for p in request.obstacles]

@@ -134,8 +134,8 @@ def test_relevant_obstacles_are_those_in_the_window_nearest_first():
 
 
 def test_an_obstacle_that_catches_up_is_not_left_behind():
-    """8 m behind a car at 10 m/s but moving at 12 m/s: within reach before 3 s, so the
-    planners keep seeing it."""
+    """8 m behind the car and moving at 12 m/s: within reach of where the car stands before
+    3 s (the rule assumes the car may stop), so the planners keep seeing it."""
     mover = CircleObstacle(*PATH.offset_point(12.0, 0.4), 1.0, vx=12.0)
     placed = place_obstacle(mover, PATH)
     request = prepare_request(
@@ -282,3 +282,30 @@ def test_the_cars_reach_brakes_to_a_stop_and_accelerates():
     reach = _car_reach(10.0, 2.0, -5.0, np.array([0.0, 1.0, 3.0]))
     # braking at 5 m/s^2 stops after 2 s, 10 m; accelerating at 2 m/s^2 covers 10 t + t^2
     assert reach == pytest.approx(np.array([[0.0, 0.0], [7.5, 11.0], [10.0, 39.0]]))
+
+
+def test_obstacles_side_by_side_share_a_side_in_the_request_and_keep_their_order():
+    """Two obstacles 1 m apart along a straight, 0.4 m left and 0.6 m right of it: each on
+    its own would be passed between them; in the request both are passed on one side, and
+    the request's parabolas, arc lengths and circles stay in the same order."""
+    placed = tuple(
+        place_obstacle(CircleObstacle(*PATH.offset_point(s, offset), 0.7), PATH)
+        for s, offset in ((41.0, -0.6), (40.0, 0.4))
+    )
+    state = _state_on_path(PATH, 10.0, 10.0, offset=1.0)
+    shared = prepare_request(state, PATH, ENVELOPE, 1.0, placed, s_hint=10.0, road_half_width=5.0)
+    own = prepare_request(
+        state,
+        PATH,
+        ENVELOPE,
+        1.0,
+        placed,
+        s_hint=10.0,
+        road_half_width=5.0,
+        config=HorizonConfig(shared_sides=False),
+    )
+    assert [p.side for p in own.obstacles] == [-1, 1]  # nearest first: 40 m, then 41 m
+    assert [p.side for p in shared.obstacles] == [1, 1]  # the car is left of the path
+    assert shared.obstacle_circles == (placed[1].obstacle, placed[0].obstacle)
+    assert shared.obstacle_sigma == pytest.approx((30.0, 31.0))
+    assert [p.centre for p in shared.obstacles] == [p.centre for p in own.obstacles]

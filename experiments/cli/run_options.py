@@ -32,7 +32,10 @@ def setup_from(args: argparse.Namespace):
         safety_guard=not args.no_safety_guard,
         point_mass=not args.no_point_mass,
         horizon=HorizonConfig(
-            road_bounds=not args.no_road_bounds, swerve_parabolas=not args.no_swerve_parabolas
+            road_bounds=not args.no_road_bounds,
+            swerve_parabolas=not args.no_swerve_parabolas,
+            shared_sides=not args.no_shared_sides,
+            drop_passed=not args.keep_passed_obstacles,
         ),
         replan_period=args.replan_period,
         latency=args.latency,
@@ -138,4 +141,14 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         "--no-swerve-parabolas",
         action="store_true",
         help="MPC planners: obstacle parabolas as placed, not opened to the car's speed (the paper)",
+    )
+    parser.add_argument(
+        "--no-shared-sides",
+        action="store_true",
+        help="MPC planners: each obstacle on the side its own offset gives, even side by side with another (the paper)",
+    )
+    parser.add_argument(
+        "--keep-passed-obstacles",
+        action="store_true",
+        help="MPC planners: keep seeing obstacles the car has left behind (the paper)",
     )
