@@ -68,10 +68,13 @@ def other_side(request: PlanRequest) -> PlanRequest | None:
     if not request.obstacles:
         return None
     nearest, sigma = request.obstacles[0], request.obstacle_sigma
-    partners = [
+    located = len(sigma) == len(request.obstacles)
+    partners = [0] + [
         i
-        for i, p in enumerate(request.obstacles)
-        if p.side == nearest.side and abs(sigma[i] - sigma[0]) < p.half_length + nearest.half_length
+        for i, p in enumerate(request.obstacles[1:], start=1)
+        if located
+        and p.side == nearest.side
+        and abs(sigma[i] - sigma[0]) < p.half_length + nearest.half_length
     ]
     flipped = list(request.obstacles)
     for i in partners:

@@ -231,3 +231,10 @@ def test_the_other_side_flips_the_obstacles_that_overlap_the_nearest():
     flipped = other_side(request)
     assert [p.side for p in flipped.obstacles] == [1, 1, -1]
     assert [p.centre for p in flipped.obstacles] == [p.centre for p in request.obstacles]
+
+
+def test_the_other_side_of_a_request_without_arc_lengths_flips_the_nearest_alone():
+    path = ReferencePath.from_segments([Straight(200.0)])
+    obstacles = (CircleObstacle(30.0, 0.5, 0.6), CircleObstacle(32.0, 0.4, 0.6))
+    request = replace(_request(path, 10.0, obstacles), obstacle_sigma=())
+    assert [p.side for p in other_side(request).obstacles] == [1, -1]
