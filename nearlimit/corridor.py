@@ -20,16 +20,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from nearlimit.car import CarGeometry
 from nearlimit.planning import PlanRequest
 
 UNBOUNDED = 1e4  # m, the corridor's half width on a road without edges
 ROAD_MARGIN = 0.3  # m, the centre of gravity keeps this beyond the car's half width
 
 
-def corridor_inset(car: CarGeometry, margin: float = ROAD_MARGIN) -> float:
-    """m, how far inside the road's edges the centre of gravity is kept."""
-    return car.half_width + margin
+def corridor_inset(car_half_width: float, margin: float = ROAD_MARGIN) -> float:
+    """m, how far inside the road's edges the centre of gravity of a car ``car_half_width`` m
+    wide on either side is kept."""
+    return car_half_width + margin
 
 
 def project_on_reference(

@@ -32,7 +32,7 @@ from typing import Literal
 
 import numpy as np
 
-from nearlimit.corridor import ROAD_MARGIN
+from nearlimit.corridor import corridor_inset
 from nearlimit.envelope import AccelerationEnvelope
 from nearlimit.obstacles import ParabolaMargins, PlacedObstacle, left_behind
 from nearlimit.path import ReferencePath
@@ -149,6 +149,27 @@ def _car_reach(v0: float, a_max: float, a_min: float, t: np.ndarray) -> np.ndarr
     return np.column_stack([nearest, v0 * t + 0.5 * max(a_max, 0.0) * t**2])
 
 
+def _split_passed(
+    near: list[PlacedObstacle],
+    state: np.ndarray,
+    s0: float,
+    times: np.ndarray,
+    margins: ParabolaMargins,
+    drop: bool,
+) -> tuple[list[PlacedObstacle], list[PlacedObstacle]]:
+    """(kept, nearest first; left behind): the obstacles behind s0 that a car in ``state``
+    (6,) can no longer meet at ``times`` (s) go to the second list
+    (:func:`nearlimit.obstacles.left_behind`), when ``drop``."""
+    heading = float(state[DI.PSI])
+    behind = [
+        drop and o.s < s0 and left_behind(o.obstacle, state[:2], heading, times, margins)
+        for o in near
+    ]
+    kept = [o for o, gone in zip(near, behind, strict=True) if not gone]
+    passed = [o for o, gone in zip(near, behind, strict=True) if gone]
+    return sorted(kept, key=lambda o: abs(o.s - s0)), passed
+
+
 def prepare_request(
     state,
     path: ReferencePath,
@@ -216,18 +237,10 @@ def prepare_request(
     lo, hi = s0 - config.obstacle_behind, s0 + window[1] + config.obstacle_ahead_extra
     near = [o for o in obstacles if _within(o, path, lo, hi, time, config.horizon)]
     times = time + np.linspace(0.0, config.horizon, round(config.horizon / config.step) + 1)
-    behind = [
-        config.drop_passed
-        and o.s < s0
-        and left_behind(o.obstacle, x[:2], float(x[DI.PSI]), times, margins)
-        for o in near
-    ]
-    passed = [o for o, gone in zip(near, behind, strict=True) if gone]
-    kept = [o for o, gone in zip(near, behind, strict=True) if not gone]
-    relevant = sorted(kept, key=lambda o: abs(o.s - s0))
+    relevant, passed = _split_passed(near, x, s0, times, margins, config.drop_passed)
     if config.shared_sides:
         car_sigma = _car_reach(v0, a_max, float(env.a_min(v0)), times - time)
-        corridor = road_half_width - (margins.half_width + ROAD_MARGIN)
+        corridor = road_half_width - corridor_inset(margins.half_width)
         relevant = shared_sides(relevant, s0, time, times, car_sigma, float(car_lateral), corridor)
     return PlanRequest(
         time=float(time),

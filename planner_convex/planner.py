@@ -170,7 +170,7 @@ class ScpPlanner:
     @property
     def road_inset(self) -> float:
         """m, how far inside the road's edges the centre of gravity is kept."""
-        return corridor_inset(self.settings.car, self.settings.road_margin)
+        return corridor_inset(self.settings.car.half_width, self.settings.road_margin)
 
     def road_slack(self, request: PlanRequest, states: np.ndarray) -> np.ndarray:
         """(K,) m: how far each stage's centre of gravity is beyond the corridor, linearized

@@ -376,7 +376,7 @@ class NlpPlanner:
                 sigma,
                 settings.obstacle_window,
                 v_max,
-                corridor_inset(settings.car, settings.road_margin),
+                corridor_inset(settings.car.half_width, settings.road_margin),
                 guess_states[:, :2],
             )
         else:

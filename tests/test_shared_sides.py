@@ -14,7 +14,7 @@ from nearlimit.shared_sides import MIN_SLOT, shared_sides
 PATH = ReferencePath.from_segments([Straight(300.0)])  # along +x: s = x, offset = y
 TIMES = np.linspace(0.0, 3.0, 16)
 MARGINS = ParabolaMargins()
-INSET = corridor_inset(CarGeometry())
+INSET = corridor_inset(CarGeometry().half_width)
 ANYWHERE = np.column_stack([np.zeros(16), np.full(16, 1e3)])  # the car may be anywhere
 
 
