@@ -24,12 +24,13 @@ def make_controller(
     mu: float,
     period: float,
     friction_cap: bool = True,
+    driven_axle_cap: bool = True,
 ) -> LowLevelController:
-    """A low-level controller by name (:data:`CONTROLLERS`); ``friction_cap`` as
-    :class:`controllers.speed_loop.SpeedLoopGains`."""
+    """A low-level controller by name (:data:`CONTROLLERS`); ``friction_cap`` and
+    ``driven_axle_cap`` as :class:`controllers.speed_loop.SpeedLoopGains`."""
     if name not in CONTROLLERS:
         raise UnknownControllerError(
             f"unknown controller {name!r}; available: {', '.join(CONTROLLERS)}"
         )
-    speed = SpeedLoopGains(friction_cap=friction_cap)
+    speed = SpeedLoopGains(friction_cap=friction_cap, driven_axle_cap=driven_axle_cap)
     return CONTROLLERS[name](vehicle, mu=mu, period=period, speed=speed)

@@ -2,7 +2,10 @@
 
 - Speed (:class:`SpeedLoop`): u = a_plan(t) (feed-forward) + PI on v_plan(t) - v_x, limited by a
   friction-circle cap (docs/design.md, pitfall 2): the commanded longitudinal acceleration may
-  use only what the measured lateral acceleration v_x r leaves of the tire limit mu g. Turned
+  use only what the measured lateral acceleration v_x r leaves of the tire limit mu g; and a
+  driven-axle cap (pitfall 48, :func:`driven_axle_accel_limit`): the rear axle, which carries
+  all the drive force, may use only what its own share of the lateral force leaves of its
+  load's grip. Turned
   into wheel torques through the drivetrain (rear drive, 66/34 brakes, torque and power
   limits), with the air drag added to the drive force.
 - Steering (:class:`LowLevelController`): a subclass's steering law, rate-limited to the car's
@@ -29,6 +32,7 @@ class SpeedLoopGains:
     friction_margin: float = 0.95  # share of mu g the friction-circle cap allows
     friction_cap: bool = True  # docs/design.md, pitfall 2
     limit_braking: float = 1.0  # m/s^2, braking the cap always allows (pitfall 34)
+    driven_axle_cap: bool = True  # docs/design.md, pitfall 48 (same friction_margin)
     integral_limit: float = 2.0  # m, anti-windup bound on the speed integral
 
 
@@ -72,17 +76,54 @@ class SpeedLoop:
             lateral = state[S.VX] * state[S.YAW_RATE]
             available = np.sqrt(max(limit**2 - lateral**2, 0.0))
             command = float(np.clip(command, -max(available, g.limit_braking), available))
+        if g.driven_axle_cap and command > 0.0:
+            lateral = state[S.VX] * state[S.YAW_RATE]
+            drag = self.drag_force(state) / self.vehicle.mass
+            margin = g.friction_margin * self.mu
+            command = min(command, driven_axle_accel_limit(self.vehicle, margin, lateral, drag))
         return command, error
+
+    def drag_force(self, state: np.ndarray) -> float:
+        """The air drag, N, at the state's forward speed (signed with it)."""
+        v = self.vehicle
+        return 0.5 * v.air_density * v.drag_area * state[S.VX] * abs(state[S.VX])
 
     def torques(self, state: np.ndarray, accel: float) -> tuple[np.ndarray, np.ndarray]:
         """Wheel (drive (4,), brake (4,)) torques, N m, for a longitudinal acceleration command."""
         v = self.vehicle
-        drag = 0.5 * v.air_density * v.drag_area * state[S.VX] * abs(state[S.VX])
-        force = v.mass * accel + drag
+        force = v.mass * accel + self.drag_force(state)
         omega = state[S.OMEGA_RL]
         if force >= 0:
             return split_torques(v, force * v.wheel_radius, 0.0, omega)
         return split_torques(v, 0.0, -force * v.wheel_radius, omega)
+
+
+def driven_axle_accel_limit(
+    vehicle: VehicleParams, grip: float, lateral_accel: float, drag_accel: float
+) -> float:
+    """The largest forward acceleration, m/s^2 (>= 0), at which the rear (driven) axle stays
+    within its friction circle (docs/design.md, pitfall 48).
+
+    Quasi-static forces of the single-track model: the rear axle carries the load
+    F_z = m (g l_f + h a_x) / L (pitch transfer), its share of the lateral force
+    F_y = m a_y l_f / L (the yaw moment in balance) and the whole drive force
+    F_x = m (a_x + a_drag); the largest a_x with F_x^2 + F_y^2 <= (grip F_z)^2 is the larger
+    root of a quadratic. ``grip``: the usable friction coefficient (margin times mu);
+    ``lateral_accel`` (m/s^2, signed) and ``drag_accel`` (m/s^2, the air drag over the
+    mass). 0 when the lateral share alone uses the axle's grip.
+    """
+    wheelbase = vehicle.wheelbase
+    lever = vehicle.cg_to_front / wheelbase  # rear share of weight and of lateral force
+    rise = vehicle.cg_height / wheelbase  # rear load per unit of a_x, as a share of m
+    lateral = lever * lateral_accel
+    # (a + d)^2 + y^2 = grip^2 (lever g + rise a)^2, as A a^2 + 2 B a + C = 0
+    quad = 1.0 - (grip * rise) ** 2
+    half_linear = drag_accel - grip**2 * rise * lever * GRAVITY
+    constant = drag_accel**2 + lateral**2 - (grip * lever * GRAVITY) ** 2
+    discriminant = half_linear**2 - quad * constant
+    if discriminant < 0.0:
+        return 0.0
+    return max((-half_linear + np.sqrt(discriminant)) / quad, 0.0)
 
 
 class LowLevelController:

@@ -35,6 +35,7 @@ def ablation_steps() -> list[tuple[str, Setup]]:
     add("+ v_max from the envelope's beta", horizon={"lateral_limit": "envelope"})
     add("+ per-stage speed targets (pitfall 4)", stage_speed_bounds=True)
     add("+ friction-circle cap (pitfall 2)", friction_cap=True)
+    add("+ driven-axle cap (pitfall 48)", driven_axle_cap=True)
     add("+ Stanley tracking controller", controller="stanley")
     add("+ road bounds in the MPCs", horizon={"road_bounds": True})
     add("+ parabolas opened to the swerve", horizon={"swerve_parabolas": True})

@@ -80,7 +80,12 @@ def run_planner(
         setup.point_mass,
     )
     controller = make_controller(
-        setup.controller, vehicle, scenario.mu, config.control_period, setup.friction_cap
+        setup.controller,
+        vehicle,
+        scenario.mu,
+        config.control_period,
+        setup.friction_cap,
+        setup.driven_axle_cap,
     )
     result = run_closed_loop(
         planner,

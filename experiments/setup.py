@@ -16,6 +16,7 @@ class Setup:
     controller: str = DEFAULT_CONTROLLER  # low-level controller (controllers.by_name)
     stitching: bool = True  # docs/design.md, pitfall 1
     friction_cap: bool = True  # docs/design.md, pitfall 2, in the speed loop
+    driven_axle_cap: bool = True  # docs/design.md, pitfall 48, in the speed loop
     stage_speed_bounds: bool = True  # docs/design.md, pitfall 4, in planner_nlp and planner_convex
     safety_guard: bool = True  # nearlimit.guard: every plan checked before it is driven
     stall_escape: bool = True  # nearlimit.escape: a second guess when a plan stops for an obstacle
@@ -36,6 +37,7 @@ def paper_setup() -> Setup:
         controller="paper",
         stitching=False,
         friction_cap=False,
+        driven_axle_cap=False,
         stage_speed_bounds=False,
         stall_escape=False,
         safety_guard=False,

@@ -36,6 +36,7 @@ TOP_KEYS = {"scenarios", "planners", "mu", "timeout", "setup"}
 SETUP_FLAGS = {  # sweep-file key -> Setup field the flag turns off
     "no-stitching": "stitching",
     "no-friction-cap": "friction_cap",
+    "no-driven-axle-cap": "driven_axle_cap",
     "no-stage-speed-bounds": "stage_speed_bounds",
     "no-stall-escape": "stall_escape",
     "no-safety-guard": "safety_guard",

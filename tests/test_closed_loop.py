@@ -90,7 +90,7 @@ def test_run_options_reach_the_closed_loop_setup():
 
     parse = build_parser().parse_args
     assert setup_from(parse(["run", "paper-lap"])) == Setup()
-    flags = ["--controller", "paper", "--no-stitching", "--no-friction-cap"]
+    flags = ["--controller", "paper", "--no-stitching", "--no-friction-cap", "--no-driven-axle-cap"]
     paper = setup_from(
         parse(["run", "paper-lap", *flags, "--no-stage-speed-bounds", "--no-stall-escape"])
     )
@@ -98,6 +98,7 @@ def test_run_options_reach_the_closed_loop_setup():
         controller="paper",
         stitching=False,
         friction_cap=False,
+        driven_axle_cap=False,
         stage_speed_bounds=False,
         stall_escape=False,
     )

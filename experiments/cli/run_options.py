@@ -27,6 +27,7 @@ def setup_from(args: argparse.Namespace):
         controller=args.controller,
         stitching=not args.no_stitching,
         friction_cap=not args.no_friction_cap,
+        driven_axle_cap=not args.no_driven_axle_cap,
         stage_speed_bounds=not args.no_stage_speed_bounds,
         stall_escape=not args.no_stall_escape,
         safety_guard=not args.no_safety_guard,
@@ -110,6 +111,12 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         "--no-friction-cap",
         action="store_true",
         help="let the speed loop command accelerations beyond the friction circle (the paper)",
+    )
+    parser.add_argument(
+        "--no-driven-axle-cap",
+        action="store_true",
+        help="let the speed loop command drive beyond the rear (driven) axle's own friction "
+        "circle (docs/design.md pitfall 48; the paper)",
     )
     parser.add_argument(
         "--no-stage-speed-bounds",
