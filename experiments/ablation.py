@@ -40,6 +40,7 @@ def ablation_steps() -> list[tuple[str, Setup]]:
     add("+ road bounds in the MPCs", horizon={"road_bounds": True})
     add("+ parabolas opened to the swerve", horizon={"swerve_parabolas": True})
     add("+ obstacles left behind dropped, shared sides (pitfall 47)", horizon={"drop_passed": True, "shared_sides": True})  # fmt: skip
+    add("+ passing line (pitfall 49)", horizon={"passing_line": True})
     add("+ stall escape", stall_escape=True)
     add("+ point mass, not eq. (7) (pitfall 29)", point_mass=True)
     add("+ safety guard (= defaults)", safety_guard=True)

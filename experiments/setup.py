@@ -51,5 +51,6 @@ def paper_setup() -> Setup:
             swerve_parabolas=False,
             shared_sides=False,
             drop_passed=False,
+            passing_line=False,
         ),
     )

@@ -47,6 +47,7 @@ HORIZON_FLAGS = {  # sweep-file key -> HorizonConfig field the flag turns off
     "no-swerve-parabolas": "swerve_parabolas",
     "no-shared-sides": "shared_sides",
     "keep-passed-obstacles": "drop_passed",
+    "no-passing-line": "passing_line",
 }
 SETUP_KEYS = {
     "name",

@@ -86,6 +86,8 @@ class HorizonConfig:
     # (nearlimit.shared_sides); False: each on the side its own offset gives
     drop_passed: bool = True  # obstacles the car has left behind leave the planners' list
     # (nearlimit.obstacles.left_behind; the guard still checks them); False: kept
+    passing_line: bool = True  # eq. (13)'s reference beside an obstacle moved to where its
+    # parabola leaves the stage free (nearlimit.passing_line); False: the path, as the paper
 
     def __post_init__(self):
         if not (self.horizon > 0 and self.step > 0):
@@ -267,6 +269,7 @@ def prepare_request(
         road_half_width=float(road_half_width) if config.road_bounds else float("inf"),
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
+        passing_line=config.passing_line,
     )
 
 

@@ -67,6 +67,8 @@ class PlanRequest:
     # (nearlimit.obstacles.left_behind): no planner sees them, the safety guard checks them
     speed_target_cap: float = float("inf")  # m/s, no stage's speed target above it (0: a plan
     # that brakes to a stop, the safety guard's braking guess)
+    passing_line: bool = False  # eq. (13)'s reference beside an obstacle on the passing line
+    # (nearlimit.passing_line; HorizonConfig.passing_line); False: on the path, as the paper
 
     def __post_init__(self):
         for name in ("state", "speed_limit_sigma", "speed_limit"):

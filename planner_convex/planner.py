@@ -41,6 +41,7 @@ from nearlimit.horizon import (
     stage_speed_profile,
 )
 from nearlimit.models import model_state
+from nearlimit.passing_line import passing_offsets
 from nearlimit.planning import Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from planner_convex.linearize import (
@@ -153,6 +154,8 @@ class ScpPlanner:
         normals, lower, upper = road_corridor(
             request, states[1:, index.s], self.road_inset, states[1:, [index.x, index.y]]
         )
+        shift = self.passing_shift(request, states, coefficients, mask)
+        ax, ay = ax + shift[:, 0], ay + shift[:, 1]
         rows, cols = np.array(model.state_entries).T
         control_rows, control_cols = np.array(model.control_entries).T
         return {
@@ -166,6 +169,20 @@ class ScpPlanner:
             "road_nx": normals[:, 0], "road_ny": normals[:, 1],
             "road_lo": lower, "road_hi": upper,
         }  # fmt: skip
+
+    def passing_shift(self, request, states, coefficients, mask) -> np.ndarray:
+        """(K, 2) m: where the passing line (:mod:`nearlimit.passing_line`) moves each stage's
+        reference point p(sigma_k) of eq. (13), at the stages' arc lengths in ``states``
+        (K+1, n); zeros when the request has no passing line."""
+        sigma = states[1:, self._index.s]
+        if not request.passing_line or not request.obstacles:
+            return np.zeros((len(sigma), 2))
+        normals, lower, upper = road_corridor(request, sigma, self.road_inset)
+        sides = np.ones(coefficients.shape[1])
+        sides[: len(request.obstacles)] = [o.side for o in request.obstacles[: len(sides)]]
+        points = np.column_stack(request.reference(sigma))
+        offsets = passing_offsets(coefficients, mask, sides, points, normals, lower, upper)
+        return normals * offsets[:, None]
 
     @property
     def road_inset(self) -> float:
@@ -202,6 +219,8 @@ class ScpPlanner:
         w_v, w_x, w_y, w_o, w_u = w.speed, w.x, w.y, w.obstacle, w.control
         nxt, index = states[1:], self._index
         px, py = request.reference(nxt[:, index.s])
+        shift = self.passing_shift(request, states, coefficients, mask)
+        px, py = px + shift[:, 0], py + shift[:, 1]
         c0, c1, c2, c3, c4, c5 = np.moveaxis(coefficients, -1, 0)
         X, Y = nxt[:, index.x][:, None], nxt[:, index.y][:, None]
         values = mask * (c0 + c1 * X + c2 * Y + c3 * X * X + c4 * X * Y + c5 * Y * Y)

@@ -61,6 +61,7 @@ from nearlimit.models import (
     model_state,
     point_mass_step,
 )
+from nearlimit.passing_line import passing_offsets
 from nearlimit.planning import PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from numerics.symbolic import casadi_numpy
@@ -174,6 +175,7 @@ def stage_terms(
     obstacles,
     mask,
     road,
+    passing,
     root_weights,
     slots: int,
     accelerations,
@@ -186,7 +188,9 @@ def stage_terms(
     b (POLYGON_ROWS)] (:meth:`nearlimit.envelope.AccelerationEnvelope.padded_polygon`); reference:
     sigma -> (p_X(sigma), p_Y(sigma)) in m; obstacles: (slots * 6,) parabola coefficients;
     mask: (slots,), 1 where the stage sees the slot's obstacle; road: (4,) [normal (2),
-    lower, upper] of the corridor (m); root_weights: the square roots of the weights by residual
+    lower, upper] of the corridor (m); passing: the passing line's offset (m) along the
+    corridor's normal, where eq. (13) puts the stage's reference point
+    (:mod:`nearlimit.passing_line`); root_weights: the square roots of the weights by residual
     name (numbers or symbols); accelerations: (u_x, u_y) the envelope bounds
     (:func:`envelope_accelerations`). Returns ({name in ``RESIDUALS``: residual rows}, g_env
     (n_env,): the ellipse (<= 1), the polygon (<= 0) and for the point mass and the bicycle
@@ -218,8 +222,8 @@ def stage_terms(
     g_road = ca.vertcat(r_tol - (across - road[3]), r_tol + (across - road[2]))
     residuals = {
         "speed": [root_weights["speed"] * (v_max - pv)],
-        "x": [root_weights["x"] * (px - ref_x)],
-        "y": [root_weights["y"] * (py - ref_y)],
+        "x": [root_weights["x"] * (px - ref_x - road[0] * passing)],
+        "y": [root_weights["y"] * (py - ref_y - road[1] * passing)],
         "obstacle": [root_weights["obstacle"] * o_tol],
         "road": [root_weights["road"] * r_tol],
         "overspeed": [root_weights["overspeed"] * ca.fmax(pv - v_max, 0.0)],
@@ -258,7 +262,8 @@ def build_problem(
     p_obs = ca.SX.sym("obs", steps * slots * 6)  # one parabola per stage and slot
     p_mask = ca.SX.sym("mask", steps * slots)  # 1 where stage k sees obstacle slot j
     p_road = ca.SX.sym("road", steps * 4)  # per stage: normal (2), lower, upper (corridor)
-    params = ca.vertcat(p_x0, p_vmax, p_env, p_knots, p_cx, p_cy, p_obs, p_mask, p_road)
+    p_passing = ca.SX.sym("passing", steps)  # per stage: the passing line's offset (m)
+    params = ca.vertcat(p_x0, p_vmax, p_env, p_knots, p_cx, p_cy, p_obs, p_mask, p_road, p_passing)
     cx = ca.reshape(p_cx, order + 1, pieces).T
     cy = ca.reshape(p_cy, order + 1, pieces).T
 
@@ -285,6 +290,7 @@ def build_problem(
             p_obs[6 * slots * k : 6 * slots * (k + 1)],
             p_mask[slots * k : slots * (k + 1)],
             p_road[4 * k : 4 * (k + 1)],
+            p_passing[k],
             root_weights,
             slots,
             envelope_accelerations(
@@ -315,6 +321,7 @@ class StageData:
     obstacles: np.ndarray  # (K, slots, 6) parabola coefficients per stage and slot
     mask: np.ndarray  # (K, slots) 1 where stage k sees slot j
     road: np.ndarray  # (K, 4) corridor per stage: unit normal (2), lower, upper (m)
+    passing: np.ndarray  # (K,) m, the passing line's offset along each stage's normal
     road_bounded: bool  # the road has edges (else the corridor is nearlimit.corridor.UNBOUNDED)
     dropped: int  # obstacles beyond the slots, left out
 
@@ -354,6 +361,12 @@ def stage_data(
     stage_sigma = np.zeros(layout.steps) if sigma is None else np.asarray(sigma)[1:]
     stage_xy = None if positions is None else np.asarray(positions)[1:]
     normals, lower, upper = road_corridor(request, stage_sigma, road_inset, stage_xy)
+    passing = np.zeros(layout.steps)
+    if request.passing_line and sigma is not None:
+        sides = np.ones(layout.slots)
+        sides[: len(request.obstacles)] = [o.side for o in request.obstacles[: layout.slots]]
+        points = np.column_stack(request.reference(stage_sigma))
+        passing = passing_offsets(obstacles, mask, sides, points, normals, lower, upper)
     return StageData(
         x0=model_state(request.state, model),
         v_max=stage_speed_bounds(request, None) if v_max is None else np.asarray(v_max),
@@ -362,6 +375,7 @@ def stage_data(
         obstacles=obstacles,
         mask=mask,
         road=np.column_stack([normals, lower, upper]),
+        passing=passing,
         road_bounded=bool(np.isfinite(request.road_half_width)),
         dropped=max(len(request.obstacles) - layout.slots, 0),
     )
@@ -380,5 +394,6 @@ def pack_parameters(request: PlanRequest, data: StageData) -> np.ndarray:
             data.obstacles.ravel(),
             data.mask.ravel(),
             data.road.ravel(),
+            data.passing,
         ]
     )

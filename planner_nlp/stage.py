@@ -60,7 +60,7 @@ CONSTANTS += ("regularization",)
 def stage_parameter_sizes(layout: Layout) -> dict[str, int]:
     """Rows of one stage's parameter column, in order: the speed target (m/s), the envelope,
     the reference piece (its knot, m, and the p_X, p_Y coefficients, lowest order first), the
-    obstacle parabolas and mask, the road corridor."""
+    obstacle parabolas and mask, the road corridor, the passing line's offset."""
     return {
         "v_max": 1,
         "envelope": ENVELOPE_SIZE,
@@ -70,6 +70,7 @@ def stage_parameter_sizes(layout: Layout) -> dict[str, int]:
         "obstacles": 6 * layout.slots,
         "mask": layout.slots,
         "road": 4,
+        "passing": 1,
     }
 
 
@@ -210,6 +211,7 @@ def _stage_functions(model: Model, layout: Layout, c: ca.SX) -> tuple[ca.Functio
         part["obstacles"],
         part["mask"],
         part["road"],
+        part["passing"],
         roots,
         layout.slots,
         envelope_accelerations(
@@ -264,6 +266,7 @@ class StageParameters:
         rows[:, self._offsets["obstacles"]] = data.obstacles.reshape(layout.steps, -1)
         rows[:, self._offsets["mask"]] = data.mask
         rows[:, self._offsets["road"]] = data.road
+        rows[:, self._offsets["passing"]] = data.passing[:, None]
         self.seen_slots = tuple(bool(seen) for seen in data.mask.any(axis=0))
         self.road_bounded = data.road_bounded
         self.polygon_rows = data.polygon_rows

@@ -37,6 +37,7 @@ def setup_from(args: argparse.Namespace):
             swerve_parabolas=not args.no_swerve_parabolas,
             shared_sides=not args.no_shared_sides,
             drop_passed=not args.keep_passed_obstacles,
+            passing_line=not args.no_passing_line,
         ),
         replan_period=args.replan_period,
         latency=args.latency,
@@ -158,4 +159,10 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         "--keep-passed-obstacles",
         action="store_true",
         help="MPC planners: keep seeing obstacles the car has left behind (the paper)",
+    )
+    parser.add_argument(
+        "--no-passing-line",
+        action="store_true",
+        help="MPC planners: eq. (13) pulls every stage toward the path, also beside an "
+        "obstacle (docs/design.md pitfall 49; the paper)",
     )

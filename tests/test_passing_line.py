@@ -1,0 +1,96 @@
+"""The passing line (nearlimit.passing_line; docs/design.md pitfall 49): edge distances
+against the parabola's closed form and a scan along the line, the offsets by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nearlimit.obstacles import bounding_parabola, moved
+from nearlimit.passing_line import PASSING_MARGIN, edge_distance, passing_offsets
+
+LEFT = bounding_parabola((40.0, 0.3), 0.8, 0.0, +1)  # on a straight along +X
+RIGHT = bounding_parabola((70.0, -0.2), 0.6, 0.0, -1)
+
+
+@given(
+    x=st.floats(0.0, 80.0),
+    y=st.floats(-1.0, 4.0),
+    side=st.sampled_from([1, -1]),
+)
+def test_along_the_axis_normal_the_edge_is_the_closed_form(x, y, side):
+    """With the normal along the parabola's own eta axis, p = eta_v - side eta - a xi^2 is
+    linear in eta: the edge is side (eta_v - a xi^2) from the centre, so the distance from
+    eta_r is eta_v - a xi^2 - side eta_r where that is positive."""
+    parabola = bounding_parabola((40.0, 0.3), 0.8, 0.0, side)
+    xi, eta = x - 40.0, y - 0.3
+    expected = max(parabola.vertex_offset - parabola.width_coefficient * xi**2 - side * eta, 0.0)
+    distance = edge_distance(
+        np.array(parabola.coefficients)[None, None],
+        np.array([[x, y]]),
+        np.array([[0.0, 1.0]]),
+        np.array([float(side)]),
+    )
+    assert distance[0, 0] == pytest.approx(expected, abs=1e-9)
+
+
+@given(
+    heading=st.floats(-np.pi, np.pi),
+    turn=st.floats(-0.6, 0.6),
+    along=st.floats(-15.0, 15.0),
+    across=st.floats(-1.0, 1.0),
+    side=st.sampled_from([1, -1]),
+)
+def test_the_edge_distance_is_where_a_scan_along_the_line_first_leaves(
+    heading, turn, along, across, side
+):
+    """A parabola turned ``turn`` rad from the line's tangent: the distance is the first t
+    at which p(r + t side n) <= 0, found by scanning t every 0.1 mm."""
+    centre = np.array([5.0, -3.0])
+    parabola = moved(bounding_parabola((0.0, 0.0), 0.9, 0.0, side), centre, heading + turn)
+    tangent = np.array([np.cos(heading), np.sin(heading)])
+    normal = np.array([-tangent[1], tangent[0]])
+    point = centre + along * tangent + across * normal
+    distance = edge_distance(
+        np.array(parabola.coefficients)[None, None], point[None], normal[None], np.array([side])
+    )[0, 0]
+    t = np.arange(0.0, 30.0, 1e-4)
+    line = point + np.outer(t, side * normal)
+    free = parabola(line[:, 0], line[:, 1]) <= 0.0
+    if not free.any():
+        assert distance == np.inf
+    else:
+        assert distance == pytest.approx(t[np.argmax(free)], abs=2e-4)
+
+
+def _offsets(parabolas, sides, xs, mask=None, half=5.0):
+    coefficients = np.array([[p.coefficients for p in parabolas]] * len(xs))
+    points = np.column_stack([xs, np.zeros(len(xs))])
+    normals = np.tile([0.0, 1.0], (len(xs), 1))
+    mask = np.ones((len(xs), len(parabolas))) if mask is None else mask
+    lower, upper = np.full(len(xs), -half), np.full(len(xs), half)
+    return passing_offsets(coefficients, mask, np.array(sides), points, normals, lower, upper)
+
+
+def test_offsets_follow_the_edge_on_the_passing_side_and_vanish_away_from_it():
+    """Beside the left obstacle the reference moves left to its edge plus the margin, beside
+    the right one to the right; far from both it stays on the path."""
+    xs = np.array([0.0, 40.0, 55.0, 70.0, 120.0])
+    offsets = _offsets([LEFT, RIGHT], [1, -1], xs)
+    left_edge = LEFT.vertex_offset + 0.3
+    right_edge = RIGHT.vertex_offset + 0.2
+    assert offsets[1] == pytest.approx(left_edge + PASSING_MARGIN, abs=1e-9)
+    assert offsets[3] == pytest.approx(-(right_edge + PASSING_MARGIN), abs=1e-9)
+    assert offsets[0] == 0.0 and offsets[4] == 0.0
+
+
+def test_offsets_are_zero_unseen_or_between_two_sides_and_clipped_to_the_corridor():
+    """A stage that does not see the obstacle, or sees obstacles wanting both sides, stays on
+    the path; an edge beyond the corridor is cut at the corridor's bound."""
+    xs = np.array([40.0])
+    assert _offsets([LEFT], [1], xs, mask=np.zeros((1, 1)))[0] == 0.0
+    both = moved(RIGHT, (40.0, 0.0), 0.0)
+    assert _offsets([LEFT, both], [1, -1], xs)[0] == 0.0
+    assert _offsets([LEFT], [1], xs, half=1.5)[0] == pytest.approx(1.5)
