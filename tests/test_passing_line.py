@@ -94,3 +94,28 @@ def test_offsets_are_zero_unseen_or_between_two_sides_and_clipped_to_the_corrido
     both = moved(RIGHT, (40.0, 0.0), 0.0)
     assert _offsets([LEFT, both], [1, -1], xs)[0] == 0.0
     assert _offsets([LEFT], [1], xs, half=1.5)[0] == pytest.approx(1.5)
+
+
+def _random_moving_50(passing_line: bool):
+    from dataclasses import replace
+
+    from experiments.comparison import run_planner
+    from experiments.random_scenario import random_scenario
+    from experiments.scenario import parse_scenario
+    from experiments.setup import Setup
+    from nearlimit.horizon import HorizonConfig
+
+    scenario = parse_scenario(random_scenario(50, moving=True), "random-moving:50", "seed 50")
+    setup = Setup(horizon=HorizonConfig(passing_line=passing_line))
+    return run_planner(replace(scenario, mu=0.7), "nlp", time_limit=25.0, setup=setup)[1]
+
+
+def test_the_passing_line_takes_the_car_past_where_it_stalled():
+    """random-moving:50 at mu 0.7 (issue 14's sweep): without the passing line nlp comes to
+    a stop about 101 m along the path and the stall check ends the run at 15.7 s (scp and the
+    bicycle as well); with it the car drives on, clear of every obstacle."""
+    without = _random_moving_50(passing_line=False)
+    assert without.end_reason == "stalled" and without.distance_m < 110.0
+    with_line = _random_moving_50(passing_line=True)
+    assert with_line.end_reason == "time_limit" and with_line.distance_m > 200.0
+    assert with_line.collisions == 0 and with_line.min_obstacle_clearance_m > 0.0
