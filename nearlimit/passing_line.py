@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 PASSING_MARGIN = 0.2  # m past the parabola's edge, along the path's normal
+EDGE_ROOM = 0.5  # m the passing line keeps inside the corridor's bounds: at the guard's
+# heading tolerance (0.15 rad) the front corners reach 0.34 m beyond the centre of gravity
 
 
 def edge_distance(coefficients: np.ndarray, points: np.ndarray, normals: np.ndarray, side):
@@ -66,7 +68,8 @@ def passing_offsets(
 
     Per stage: the farthest edge of the parabolas it sees on each side (plus
     ``PASSING_MARGIN`` where there is one); 0 where no parabola covers the reference point,
-    and where parabolas on both sides do (the constraints alone settle between them)."""
+    and where parabolas on both sides do (the constraints alone settle between them); never
+    closer than ``EDGE_ROOM`` to the corridor's bounds (nor across the path because of them)."""
     steps = len(points)
     if coefficients.shape[1] == 0:
         return np.zeros(steps)
@@ -78,4 +81,6 @@ def passing_offsets(
     right = np.max(np.where(sides < 0, reach, 0.0), axis=1)
     offset = np.where((left > 0.0) & (right > 0.0), 0.0, left - right)
     across = np.sum(normals * points, axis=1)
-    return np.clip(offset, np.minimum(lower - across, 0.0), np.maximum(upper - across, 0.0))
+    low = np.minimum(lower + EDGE_ROOM - across, 0.0)
+    high = np.maximum(upper - EDGE_ROOM - across, 0.0)
+    return np.clip(offset, low, high)

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nearlimit.obstacles import bounding_parabola, moved
-from nearlimit.passing_line import PASSING_MARGIN, edge_distance, passing_offsets
+from nearlimit.passing_line import EDGE_ROOM, PASSING_MARGIN, edge_distance, passing_offsets
 
 LEFT = bounding_parabola((40.0, 0.3), 0.8, 0.0, +1)  # on a straight along +X
 RIGHT = bounding_parabola((70.0, -0.2), 0.6, 0.0, -1)
@@ -88,12 +88,12 @@ def test_offsets_follow_the_edge_on_the_passing_side_and_vanish_away_from_it():
 
 def test_offsets_are_zero_unseen_or_between_two_sides_and_clipped_to_the_corridor():
     """A stage that does not see the obstacle, or sees obstacles wanting both sides, stays on
-    the path; an edge beyond the corridor is cut at the corridor's bound."""
+    the path; an edge beyond the corridor is cut EDGE_ROOM inside the corridor's bound."""
     xs = np.array([40.0])
     assert _offsets([LEFT], [1], xs, mask=np.zeros((1, 1)))[0] == 0.0
     both = moved(RIGHT, (40.0, 0.0), 0.0)
     assert _offsets([LEFT, both], [1, -1], xs)[0] == 0.0
-    assert _offsets([LEFT], [1], xs, half=1.5)[0] == pytest.approx(1.5)
+    assert _offsets([LEFT], [1], xs, half=2.5)[0] == pytest.approx(2.5 - EDGE_ROOM)
 
 
 def _random_moving_50(passing_line: bool):
