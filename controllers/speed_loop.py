@@ -41,7 +41,7 @@ class ControlOutput:
     """One controller step."""
 
     inputs: np.ndarray  # (9,) plant inputs
-    accel_command: float  # m/s^2 after the friction-circle cap
+    accel_command: float  # m/s^2 after the friction-circle and driven-axle caps
     steer_rate: float  # rad/s, actually applied
     lateral_error: float  # m, the lateral error the steering law acted on
     speed_error: float  # m/s
@@ -50,8 +50,8 @@ class ControlOutput:
 
 @dataclass
 class SpeedLoop:
-    """PI speed tracking with the plan's acceleration as feed-forward, the friction-circle cap
-    and the drivetrain's torque split (module docstring)."""
+    """PI speed tracking with the plan's acceleration as feed-forward, the friction-circle and
+    driven-axle caps and the drivetrain's torque split (module docstring)."""
 
     vehicle: VehicleParams
     mu: float = 1.0
@@ -110,7 +110,7 @@ def driven_axle_accel_limit(
     F_x = m (a_x + a_drag); the largest a_x with F_x^2 + F_y^2 <= (grip F_z)^2 is the larger
     root of a quadratic. ``grip``: the usable friction coefficient (margin times mu);
     ``lateral_accel`` (m/s^2, signed) and ``drag_accel`` (m/s^2, the air drag over the
-    mass). 0 when the lateral share alone uses the axle's grip.
+    mass). 0 when the lateral share and the drag alone use the axle's grip at a_x = 0.
     """
     wheelbase = vehicle.wheelbase
     lever = vehicle.cg_to_front / wheelbase  # rear share of weight and of lateral force
@@ -120,9 +120,9 @@ def driven_axle_accel_limit(
     quad = 1.0 - (grip * rise) ** 2
     half_linear = drag_accel - grip**2 * rise * lever * GRAVITY
     constant = drag_accel**2 + lateral**2 - (grip * lever * GRAVITY) ** 2
+    if constant >= 0.0:  # over the axle's grip without drive: no drive at all (the load
+        return 0.0  # that accelerating moves onto the axle is not counted on)
     discriminant = half_linear**2 - quad * constant
-    if discriminant < 0.0:
-        return 0.0
     return max((-half_linear + np.sqrt(discriminant)) / quad, 0.0)
 
 

@@ -30,9 +30,9 @@ class Setup:
 def paper_setup() -> Setup:
     """Algorithm 1 and section V as the paper reads: a quintic fit on [s0, s0 + v0 T],
     kappa_max and v_max = sqrt(mu g / kappa_max) from the fit, plans from the measured state,
-    the look-ahead PID without a friction cap, planners that see no road edge, parabolas
-    that are not opened to the swerve, each obstacle on its own side and every obstacle in
-    the window kept."""
+    the look-ahead PID without a friction cap or a driven-axle cap, planners that see no road
+    edge, parabolas that are not opened to the swerve, each obstacle on its own side, every
+    obstacle in the window kept and eq. (13) tracking the path beside obstacles too."""
     return Setup(
         controller="paper",
         stitching=False,

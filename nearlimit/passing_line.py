@@ -22,12 +22,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from nearlimit.planning import PlanRequest
+
 PASSING_MARGIN = 0.2  # m past the parabola's edge, along the path's normal
 EDGE_ROOM = 0.5  # m the passing line keeps inside the corridor's bounds: at the guard's
 # heading tolerance (0.15 rad) the front corners reach 0.34 m beyond the centre of gravity
 
 
-def edge_distance(coefficients: np.ndarray, points: np.ndarray, normals: np.ndarray, side):
+def edge_distance(
+    coefficients: np.ndarray, points: np.ndarray, normals: np.ndarray, side: np.ndarray
+) -> np.ndarray:
     """(K, slots) m: how far from ``points`` (K, 2) along ``side`` (slots,) +-1 times the
     ``normals`` (K, 2) the parabolas ``coefficients`` (K, slots, 6) reach their edge p = 0;
     0 where the point is free already (p <= 0), inf where the line never leaves the parabola.
@@ -84,3 +88,25 @@ def passing_offsets(
     low = np.minimum(lower + EDGE_ROOM - across, 0.0)
     high = np.maximum(upper - EDGE_ROOM - across, 0.0)
     return np.clip(offset, low, high)
+
+
+def request_offsets(
+    request: PlanRequest,
+    coefficients: np.ndarray,
+    mask: np.ndarray,
+    sigma: np.ndarray,
+    normals: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> np.ndarray:
+    """(K,) m: :func:`passing_offsets` of ``request``'s stages at the arc lengths ``sigma``
+    (K,) m, their reference points p(sigma_k), the stages' parabolas ``coefficients``
+    (K, slots, 6) and ``mask`` (K, slots) and the corridor (``normals`` (K, 2), ``lower``,
+    ``upper`` (K,)); each slot on its obstacle's side (slots beyond the request's obstacles
+    hold inactive parabolas). Zeros when the request has no passing line or no obstacle."""
+    if not request.passing_line or not request.obstacles:
+        return np.zeros(len(sigma))
+    sides = np.ones(coefficients.shape[1])
+    sides[: len(request.obstacles)] = [o.side for o in request.obstacles[: len(sides)]]
+    points = np.column_stack(request.reference(sigma))
+    return passing_offsets(coefficients, mask, sides, points, normals, lower, upper)

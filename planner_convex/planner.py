@@ -41,7 +41,7 @@ from nearlimit.horizon import (
     stage_speed_profile,
 )
 from nearlimit.models import model_state
-from nearlimit.passing_line import passing_offsets
+from nearlimit.passing_line import request_offsets
 from nearlimit.planning import Plan, PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from planner_convex.linearize import (
@@ -154,7 +154,7 @@ class ScpPlanner:
         normals, lower, upper = road_corridor(
             request, states[1:, index.s], self.road_inset, states[1:, [index.x, index.y]]
         )
-        shift = self.passing_shift(request, states, coefficients, mask)
+        shift = self._passing_shift(request, states, coefficients, mask)
         ax, ay = ax + shift[:, 0], ay + shift[:, 1]
         rows, cols = np.array(model.state_entries).T
         control_rows, control_cols = np.array(model.control_entries).T
@@ -170,18 +170,21 @@ class ScpPlanner:
             "road_lo": lower, "road_hi": upper,
         }  # fmt: skip
 
-    def passing_shift(self, request, states, coefficients, mask) -> np.ndarray:
+    def _passing_shift(
+        self,
+        request: PlanRequest,
+        states: np.ndarray,
+        coefficients: np.ndarray,
+        mask: np.ndarray,
+    ) -> np.ndarray:
         """(K, 2) m: where the passing line (:mod:`nearlimit.passing_line`) moves each stage's
         reference point p(sigma_k) of eq. (13), at the stages' arc lengths in ``states``
-        (K+1, n); zeros when the request has no passing line."""
+        (K+1, n), from the stages' parabolas ``coefficients`` (K, slots, 6) and ``mask``."""
         sigma = states[1:, self._index.s]
         if not request.passing_line or not request.obstacles:
             return np.zeros((len(sigma), 2))
         normals, lower, upper = road_corridor(request, sigma, self.road_inset)
-        sides = np.ones(coefficients.shape[1])
-        sides[: len(request.obstacles)] = [o.side for o in request.obstacles[: len(sides)]]
-        points = np.column_stack(request.reference(sigma))
-        offsets = passing_offsets(coefficients, mask, sides, points, normals, lower, upper)
+        offsets = request_offsets(request, coefficients, mask, sigma, normals, lower, upper)
         return normals * offsets[:, None]
 
     @property
@@ -219,7 +222,7 @@ class ScpPlanner:
         w_v, w_x, w_y, w_o, w_u = w.speed, w.x, w.y, w.obstacle, w.control
         nxt, index = states[1:], self._index
         px, py = request.reference(nxt[:, index.s])
-        shift = self.passing_shift(request, states, coefficients, mask)
+        shift = self._passing_shift(request, states, coefficients, mask)
         px, py = px + shift[:, 0], py + shift[:, 1]
         c0, c1, c2, c3, c4, c5 = np.moveaxis(coefficients, -1, 0)
         X, Y = nxt[:, index.x][:, None], nxt[:, index.y][:, None]

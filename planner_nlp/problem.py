@@ -61,7 +61,7 @@ from nearlimit.models import (
     model_state,
     point_mass_step,
 )
-from nearlimit.passing_line import passing_offsets
+from nearlimit.passing_line import request_offsets
 from nearlimit.planning import PlanRequest
 from nearlimit.stage_obstacles import stage_parabolas
 from numerics.symbolic import casadi_numpy
@@ -348,6 +348,11 @@ def stage_data(
     ``sigma`` (K+1,) is the predicted arc length of each state (warm start or first guess):
     with it, stage k sees obstacle j only within ``window`` m of it (:func:`obstacle_mask`)
     and gets its parabola turned as :func:`nearlimit.stage_obstacles.stage_parabolas` says. Without it every stage sees every obstacle as given.
+    With ``sigma`` and the request's passing line, each stage's passing offset
+    (:func:`nearlimit.passing_line.request_offsets`) is taken at the reference point
+    p(sigma_k) along the corridor's normal there (linearized as above: at the guess's
+    positions, these normals can be a few hundredths of a radian off the tangent at sigma_k in a
+    curve); without, 0.
     """
     if request.ref_x.pieces != layout.pieces or request.ref_x.order != layout.order:
         raise ValueError(
@@ -362,11 +367,8 @@ def stage_data(
     stage_xy = None if positions is None else np.asarray(positions)[1:]
     normals, lower, upper = road_corridor(request, stage_sigma, road_inset, stage_xy)
     passing = np.zeros(layout.steps)
-    if request.passing_line and sigma is not None:
-        sides = np.ones(layout.slots)
-        sides[: len(request.obstacles)] = [o.side for o in request.obstacles[: layout.slots]]
-        points = np.column_stack(request.reference(stage_sigma))
-        passing = passing_offsets(obstacles, mask, sides, points, normals, lower, upper)
+    if sigma is not None:
+        passing = request_offsets(request, obstacles, mask, stage_sigma, normals, lower, upper)
     return StageData(
         x0=model_state(request.state, model),
         v_max=stage_speed_bounds(request, None) if v_max is None else np.asarray(v_max),

@@ -87,13 +87,13 @@ def test_run_options_reach_the_closed_loop_setup():
     from experiments.cli import build_parser
     from experiments.cli.run_options import setup_from
     from experiments.setup import Setup
+    from nearlimit.horizon import HorizonConfig
 
     parse = build_parser().parse_args
     assert setup_from(parse(["run", "paper-lap"])) == Setup()
     flags = ["--controller", "paper", "--no-stitching", "--no-friction-cap", "--no-driven-axle-cap"]
-    paper = setup_from(
-        parse(["run", "paper-lap", *flags, "--no-stage-speed-bounds", "--no-stall-escape"])
-    )
+    flags += ["--no-stage-speed-bounds", "--no-stall-escape", "--no-passing-line"]
+    paper = setup_from(parse(["run", "paper-lap", *flags]))
     assert paper == Setup(
         controller="paper",
         stitching=False,
@@ -101,6 +101,7 @@ def test_run_options_reach_the_closed_loop_setup():
         driven_axle_cap=False,
         stage_speed_bounds=False,
         stall_escape=False,
+        horizon=HorizonConfig(passing_line=False),
     )
 
 

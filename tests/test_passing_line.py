@@ -59,10 +59,8 @@ def test_the_edge_distance_is_where_a_scan_along_the_line_first_leaves(
     t = np.arange(0.0, 30.0, 1e-4)
     line = point + np.outer(t, side * normal)
     free = parabola(line[:, 0], line[:, 1]) <= 0.0
-    if not free.any():
-        assert distance == np.inf
-    else:
-        assert distance == pytest.approx(t[np.argmax(free)], abs=2e-4)
+    assert free.any()  # the line leaves the parabola within 30 m
+    assert distance == pytest.approx(t[np.argmax(free)], abs=2e-4)
 
 
 def _offsets(parabolas, sides, xs, mask=None, half=5.0):
@@ -74,16 +72,26 @@ def _offsets(parabolas, sides, xs, mask=None, half=5.0):
     return passing_offsets(coefficients, mask, np.array(sides), points, normals, lower, upper)
 
 
+def _closed_form_edge(parabola, x):
+    """How far a point on the path (y = 0) at ``x`` is inside ``parabola`` (axis along +X)
+    along its passing side: eta_v - a xi^2 - side eta (0 where free)."""
+    xi, eta = x - parabola.centre[0], -parabola.centre[1]
+    inside = parabola.vertex_offset - parabola.width_coefficient * xi**2 - parabola.side * eta
+    return np.maximum(inside, 0.0)
+
+
 def test_offsets_follow_the_edge_on_the_passing_side_and_vanish_away_from_it():
-    """Beside the left obstacle the reference moves left to its edge plus the margin, beside
-    the right one to the right; far from both it stays on the path."""
-    xs = np.array([0.0, 40.0, 55.0, 70.0, 120.0])
+    """Along the path past a left and a right obstacle the reference moves to each edge plus
+    the margin on its side (the parabola's closed form), and stays on the path where neither
+    covers it."""
+    xs = np.linspace(0.0, 120.0, 241)
     offsets = _offsets([LEFT, RIGHT], [1, -1], xs)
-    left_edge = LEFT.vertex_offset + 0.3
-    right_edge = RIGHT.vertex_offset + 0.2
-    assert offsets[1] == pytest.approx(left_edge + PASSING_MARGIN, abs=1e-9)
-    assert offsets[3] == pytest.approx(-(right_edge + PASSING_MARGIN), abs=1e-9)
-    assert offsets[0] == 0.0 and offsets[4] == 0.0
+    left, right = _closed_form_edge(LEFT, xs), _closed_form_edge(RIGHT, xs)
+    assert not np.any((left > 0) & (right > 0))  # the two never cover one point here
+    expected = np.where(left > 0, left + PASSING_MARGIN, 0.0)
+    expected -= np.where(right > 0, right + PASSING_MARGIN, 0.0)
+    np.testing.assert_allclose(offsets, expected, atol=1e-9)
+    assert offsets[80] > 3.0 and offsets[140] < -2.5 and offsets[0] == offsets[-1] == 0.0
 
 
 def test_offsets_are_zero_unseen_or_between_two_sides_and_clipped_to_the_corridor():
@@ -94,6 +102,9 @@ def test_offsets_are_zero_unseen_or_between_two_sides_and_clipped_to_the_corrido
     both = moved(RIGHT, (40.0, 0.0), 0.0)
     assert _offsets([LEFT, both], [1, -1], xs)[0] == 0.0
     assert _offsets([LEFT], [1], xs, half=2.5)[0] == pytest.approx(2.5 - EDGE_ROOM)
+    beside_right = np.array([70.0])
+    assert _offsets([RIGHT], [-1], beside_right, half=2.5)[0] == pytest.approx(EDGE_ROOM - 2.5)
+    assert _offsets([LEFT], [1], xs, half=0.3)[0] == 0.0  # never across the path
 
 
 def _random_moving_50(passing_line: bool):
@@ -119,3 +130,40 @@ def test_the_passing_line_takes_the_car_past_where_it_stalled():
     with_line = _random_moving_50(passing_line=True)
     assert with_line.end_reason == "time_limit" and with_line.distance_m > 200.0
     assert with_line.collisions == 0 and with_line.min_obstacle_clearance_m > 0.0
+
+
+def test_nlp_and_scp_plans_agree_on_the_passing_line():
+    """Closing on an obstacle moving along a straight, the real-time nlp and scp (two
+    implementations of eq. (13), CasADi and CVXPY) reach the same cost with the passing line
+    (624 and 624 measured) and both pass beyond the parabola's edge; the passing line lowers
+    the cost of the same request from about 940."""
+    from dataclasses import replace
+
+    from nearlimit.envelope import identified_envelope
+    from nearlimit.horizon import prepare_request
+    from nearlimit.obstacles import CircleObstacle, place_obstacle
+    from nearlimit.path import ReferencePath, Straight
+    from planner_convex import ScpPlanner
+    from planner_nlp import NlpPlanner
+
+    envelope = identified_envelope()
+    straight = ReferencePath.from_segments([Straight(400.0)])
+    mover = place_obstacle(CircleObstacle(25.0, 0.0, 0.8, vx=5.0), straight)
+    state = [10.0, 0.0, 0.0, 8.0, 0.0, 0.0]
+    request = prepare_request(state, straight, envelope, 1.0, obstacles=(mover,), s_hint=10.0)
+    costs = {}
+    for name, planner in (
+        ("nlp", NlpPlanner(mode="realtime", gamma=envelope.gamma)),
+        ("scp", ScpPlanner(gamma=envelope.gamma)),
+    ):
+        for line in (True, False):
+            planner.reset()
+            for _ in range(3):  # warm-started, as in closed loop
+                plan = planner.plan(replace(request, passing_line=line))
+            assert plan.success
+            costs[name, line] = plan.cost
+            beside = np.argmin(np.abs(plan.xy[:, 0] - (25.0 + 5.0 * (plan.t - plan.t[0]))))
+            assert abs(plan.xy[beside, 1]) > mover.parabola.vertex_offset - 0.1
+    assert costs["nlp", True] == pytest.approx(costs["scp", True], rel=0.01)
+    assert costs["nlp", True] < 0.8 * costs["nlp", False]
+    assert costs["scp", True] < 0.8 * costs["scp", False]

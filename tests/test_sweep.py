@@ -233,7 +233,8 @@ def test_setup_tables_are_the_flags_of_nearlimit_run(tmp_path):
         '[[setup]]\nname = "ours"\n'
         '[[setup]]\nname = "bare"\ncontroller = "paper"\nno-stitching = true\n'
         "no-safety-guard = true\nno-road-bounds = true\ntime-limit = 30\n"
-        "replan-period = 0.05\nno-point-mass = true\n"
+        "replan-period = 0.05\nno-point-mass = true\nno-passing-line = true\n"
+        "no-driven-axle-cap = true\n"
     )
     ours, bare = cell_tasks(load_sweep(_write(tmp_path, "sweep.toml", text)))
     assert (ours.key.setup, bare.key.setup) == ("ours", "bare")
@@ -242,9 +243,10 @@ def test_setup_tables_are_the_flags_of_nearlimit_run(tmp_path):
         controller="paper",
         stitching=False,
         safety_guard=False,
-        horizon=HorizonConfig(road_bounds=False),
+        horizon=HorizonConfig(road_bounds=False, passing_line=False),
         replan_period=0.05,
         point_mass=False,
+        driven_axle_cap=False,
     )
     assert bare.setup == expected and bare.time_limit == 30.0
     twice = text.replace('"bare"', '"ours"')
