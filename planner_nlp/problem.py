@@ -351,8 +351,8 @@ def stage_data(
     With ``sigma`` and the request's passing line, each stage's passing offset
     (:func:`nearlimit.passing_line.request_offsets`) is taken at the reference point
     p(sigma_k) along the corridor's normal there (linearized as above: at the guess's
-    positions, these normals can be a few hundredths of a radian off the tangent at sigma_k in a
-    curve); without, 0.
+    positions, these normals turn from the normal at sigma_k by the arc-length gap times the
+    curvature); without, 0.
     """
     if request.ref_x.pieces != layout.pieces or request.ref_x.order != layout.order:
         raise ValueError(
