@@ -6,7 +6,10 @@ first half circle 40 m ahead) the symmetric cost of the paper lets both MPCs pla
 above their own QSS targets (1.5-1.7 m/s before the stages stopped seeing the second obstacle
 across the half circle's entry, docs/design.md pitfall 46): the obstacle's parabola pulls the
 plan forward, and the plan pays for it with braking at the whole envelope later. The
-overspeed term more than halves that (to about 0.02 m/s).
+overspeed term more than halves that (to about 0.02 m/s). The request tracks the path, not
+the passing line (docs/design.md pitfall 49), as when this was measured: with the passing
+line the stages beside the obstacle no longer resist it and scp's symmetric overshoot is
+0.77 m/s.
 """
 
 from __future__ import annotations
@@ -37,9 +40,10 @@ def _approach_request():
         place_obstacle(CircleObstacle(*PAPER.offset_point(s, offset), 1.0), PAPER)
         for s, offset in ((45.0, -0.4), (92.0, 0.6))
     )
-    return prepare_request(
+    request = prepare_request(
         state, PAPER, ENV, 1.0, obstacles=obstacles, s_hint=20.0, road_half_width=5.0
     )
+    return replace(request, passing_line=False)
 
 
 def _planner(kind: str, overspeed: float):
