@@ -71,16 +71,15 @@ class SpeedLoop:
             np.clip(self.integral + error * self.period, -g.integral_limit, g.integral_limit)
         )
         command = a_target + g.kp * error + g.ki * self.integral
+        grip = g.friction_margin * self.mu  # the usable friction coefficient of both caps
+        lateral = state[S.VX] * state[S.YAW_RATE]  # m/s^2, the measured lateral acceleration
         if g.friction_cap:
-            limit = g.friction_margin * self.mu * GRAVITY
-            lateral = state[S.VX] * state[S.YAW_RATE]
+            limit = grip * GRAVITY
             available = np.sqrt(max(limit**2 - lateral**2, 0.0))
             command = float(np.clip(command, -max(available, g.limit_braking), available))
         if g.driven_axle_cap and command > 0.0:
-            lateral = state[S.VX] * state[S.YAW_RATE]
             drag = self.drag_force(state) / self.vehicle.mass
-            margin = g.friction_margin * self.mu
-            command = min(command, driven_axle_accel_limit(self.vehicle, margin, lateral, drag))
+            command = min(command, driven_axle_accel_limit(self.vehicle, grip, lateral, drag))
         return command, error
 
     def drag_force(self, state: np.ndarray) -> float:

@@ -60,8 +60,8 @@ def _conflict_stages(
     """(n, n): for each pair of obstacles, the first stage at which they overlap along the
     path where the car may be by then (``car_sigma`` (K, 2) m, its nearest and farthest arc
     length) and are passed on opposite sides (``sides`` (n,)) through no slot of
-    ``MIN_SLOT`` between them; -1 where they never do. The car cannot be on both sides of them at once, and between them
-    only where their vertices leave room. ``sigma``, ``lateral`` (n, K) m are their predicted
+    ``MIN_SLOT`` between them; -1 where they never do. The car cannot be on both sides of
+    them at once, and between them only where their vertices leave room. ``sigma``, ``lateral`` (n, K) m are their predicted
     path coordinates, ``vertex_and_half`` their parabolas' vertex offsets and half lengths
     (n,) m."""
     vertex, half = vertex_and_half
