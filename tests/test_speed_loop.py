@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
@@ -91,11 +91,24 @@ def test_the_driven_axle_limit_is_where_the_rear_axle_force_meets_its_grip(
     lateral = lateral_share * grip * GRAVITY
     limit = driven_axle_accel_limit(vehicle, grip, lateral, drag)
     excess = lambda a: _rear_axle_excess(vehicle, grip, lateral, drag, a)  # noqa: E731
+    assume(abs(excess(0.0)) > 1e-9)  # the step at the boundary: its own test below
     if excess(0.0) >= 0.0:
         assert limit == 0.0
         return
     reference = brentq(excess, 0.0, 50.0, xtol=1e-12)
     assert limit == pytest.approx(reference, abs=1e-9)
+
+
+def test_the_driven_axle_limit_steps_to_zero_where_the_axle_is_at_its_grip_without_drive():
+    """Just inside the boundary the limit is the root of the forces (the load that drive
+    moves onto the axle makes room); just outside it there is no drive at all."""
+    vehicle, grip, drag = VehicleParams(), 0.8, 0.0
+    at_grip = grip * GRAVITY  # a_y whose rear share uses the rear axle's grip at a_x = 0
+    inside = driven_axle_accel_limit(vehicle, grip, at_grip * (1.0 - 1e-6), drag)
+    excess = lambda a: _rear_axle_excess(vehicle, grip, at_grip * (1.0 - 1e-6), drag, a)  # noqa: E731
+    assert inside == pytest.approx(brentq(excess, 0.0, 50.0, xtol=1e-12), abs=1e-9)
+    assert inside > 1.0
+    assert driven_axle_accel_limit(vehicle, grip, at_grip * (1.0 + 1e-6), drag) == 0.0
 
 
 def test_the_driven_axle_cap_lowers_drive_only():
