@@ -52,5 +52,6 @@ def paper_setup() -> Setup:
             shared_sides=False,
             drop_passed=False,
             passing_line=False,
+            swerve_moves=False,
         ),
     )

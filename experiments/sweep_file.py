@@ -48,6 +48,7 @@ HORIZON_FLAGS = {  # sweep-file key -> HorizonConfig field the flag turns off
     "no-shared-sides": "shared_sides",
     "keep-passed-obstacles": "drop_passed",
     "no-passing-line": "passing_line",
+    "swerve-zones-from-path": "swerve_moves",
 }
 SETUP_KEYS = {
     "name",

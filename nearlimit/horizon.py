@@ -34,7 +34,7 @@ import numpy as np
 
 from nearlimit.corridor import corridor_inset
 from nearlimit.envelope import AccelerationEnvelope
-from nearlimit.obstacles import ParabolaMargins, PlacedObstacle, left_behind
+from nearlimit.obstacles import Parabola, ParabolaMargins, PlacedObstacle, left_behind
 from nearlimit.path import ReferencePath
 from nearlimit.planning import DI, PlanRequest
 from nearlimit.qss import limited_speeds
@@ -88,6 +88,8 @@ class HorizonConfig:
     # (nearlimit.obstacles.left_behind; the guard still checks them); False: kept
     passing_line: bool = True  # eq. (13)'s reference beside an obstacle moved to where its
     # parabola leaves the stage free (nearlimit.passing_line); False: the path, as the paper
+    swerve_moves: bool = True  # swerve zones from the lateral move each obstacle still asks
+    # of the car from where it is (nearlimit.swerve.swerve_zones); False: from the path
 
     def __post_init__(self):
         if not (self.horizon > 0 and self.step > 0):
@@ -120,6 +122,35 @@ def speed_bound(
     envelope's beta instead, the lateral acceleration the planning model can deliver.
     """
     return float(min(v0 + a_max * horizon, np.sqrt(lateral_accel / max(kappa_max, _KAPPA_FLOOR))))
+
+
+def _lateral_offsets(placed: PlacedObstacle, path: ReferencePath, times: np.ndarray) -> np.ndarray:
+    """m: the obstacle centre's signed distances from the path (left positive) where it stands,
+    or, moving, at each of ``times`` (s, absolute)."""
+    obstacle = placed.obstacle
+    if not obstacle.moving:
+        return np.array([placed.lateral_offset])
+    centres = obstacle.centre_at(times)
+    reach = float(np.max(np.hypot(*(centres - centres[0]).T))) + 25.0
+    _, lateral = path.project(centres, s_hint=np.full(len(times), placed.s), window=reach)
+    return np.asarray(lateral, dtype=float)
+
+
+def swerve_moves(
+    placed: list[PlacedObstacle],
+    parabolas: tuple[Parabola, ...],
+    car_lateral: float,
+    path: ReferencePath,
+    times: np.ndarray,
+) -> tuple[float, ...]:
+    """m, per obstacle: the lateral move its parabola still asks of a car ``car_lateral`` m
+    from the path, eta_v - side (car_lateral - eta_o), the largest over the obstacle's
+    distances eta_o from the path at ``times`` (:func:`_lateral_offsets`); <= 0 when the car
+    is past the vertex on the passing side already (docs/design.md pitfall 50)."""
+    return tuple(
+        float(np.max(p.vertex_offset - p.side * (car_lateral - _lateral_offsets(o, path, times))))
+        for o, p in zip(placed, parabolas, strict=True)
+    )
 
 
 def _within(
@@ -244,6 +275,13 @@ def prepare_request(
         car_sigma = _car_reach(v0, a_max, float(env.a_min(v0)), times - time)
         corridor = road_half_width - corridor_inset(margins.half_width)
         relevant = shared_sides(relevant, s0, time, times, car_sigma, float(car_lateral), corridor)
+    parabolas = tuple(
+        swerve_parabola(o.parabola, closing_speed(o, v0, time), SWERVE_SHARE, env.beta)
+        if config.swerve_parabolas
+        else o.parabola
+        for o in relevant
+    )
+    moves = swerve_moves(relevant, parabolas, float(car_lateral), path, times)
     return PlanRequest(
         time=float(time),
         state=x,
@@ -257,12 +295,7 @@ def prepare_request(
         v_max=v_max,
         mu=float(mu),
         envelope=env,
-        obstacles=tuple(
-            swerve_parabola(o.parabola, closing_speed(o, v0, time), SWERVE_SHARE, env.beta)
-            if config.swerve_parabolas
-            else o.parabola
-            for o in relevant
-        ),
+        obstacles=parabolas,
         obstacle_sigma=tuple(float(o.s - s0) for o in relevant),
         obstacle_circles=tuple(o.obstacle for o in relevant),
         passed_circles=tuple(o.obstacle for o in passed),
@@ -270,6 +303,7 @@ def prepare_request(
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
         passing_line=config.passing_line,
+        swerve_moves=moves if config.swerve_moves else (),
     )
 
 
@@ -283,11 +317,14 @@ def stage_speed_profile(
     car may be swerving around an obstacle (:func:`nearlimit.swerve.swerve_zones`) the swerve
     and the curve share the grip: the lateral limit there leaves the swerve its
     ``SWERVE_SHARE`` of the envelope's lateral semi-axis, sqrt((1 - share) a_lat / |kappa|),
-    and the targets brake at no more than ``SWERVE_BRAKING_SHARE`` of a_min(v)."""
-    zones = swerve_zones(request, SWERVE_SHARE)
-    grip = np.where(zones, np.sqrt(1.0 - SWERVE_SHARE), 1.0)
+    and the targets brake at no more than ``SWERVE_BRAKING_SHARE`` of a_min(v). The grip is
+    shared only where a move is still to be made (the request's ``swerve_moves``); the braking
+    near every obstacle, also one the car is beside already (docs/design.md pitfall 50)."""
+    swerving = swerve_zones(request, SWERVE_SHARE)
+    near = swerve_zones(request, SWERVE_SHARE, from_car=False)
+    grip = np.where(swerving, np.sqrt(1.0 - SWERVE_SHARE), 1.0)
     limit = speed_factor * grip * request.speed_limit
-    braking = np.where(zones, min(braking_share, SWERVE_BRAKING_SHARE), braking_share)
+    braking = np.where(near, min(braking_share, SWERVE_BRAKING_SHARE), braking_share)
     return limited_speeds(request.speed_limit_sigma, limit, request.envelope, np.inf, braking)
 
 

@@ -69,6 +69,9 @@ class PlanRequest:
     # that brakes to a stop, the safety guard's braking guess)
     passing_line: bool = False  # eq. (13)'s reference beside an obstacle on the passing line
     # (nearlimit.passing_line; HorizonConfig.passing_line); False: on the path, as the paper
+    swerve_moves: tuple[float, ...] = ()  # m, per obstacle: the lateral move it still asks of
+    # the car from where it is (nearlimit.horizon.swerve_moves); (): each parabola's vertex
+    # offset from the path, as a car on the path (nearlimit.swerve.swerve_zones)
 
     def __post_init__(self):
         for name in ("state", "speed_limit_sigma", "speed_limit"):

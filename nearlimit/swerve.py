@@ -47,6 +47,8 @@ SWERVE_BRAKING_SHARE = 0.65  # share of |a_min(v)| the speed targets brake at in
 # (docs/design.md pitfall 44: 0.9 there, with the full lateral limit, left paper-obstacles'
 # road at the hairpin after its fifth obstacle)
 SWERVE_FLOOR_SPEED = 5.0  # m/s: below it a parabola stays as open as at this speed
+HELD_MOVE = 0.25  # m: a lateral move left at most this is held, not swerved (about the
+# tracking error beside an obstacle; docs/design.md pitfall 50)
 VELOCITY_STEP = 0.05  # s, half the central difference that measures an obstacle's velocity
 
 
@@ -84,19 +86,30 @@ def closing_speed(placed: PlacedObstacle, speed: float, time: float) -> float:
     return float(speed) - along
 
 
-def swerve_zones(request: PlanRequest, share: float = SWERVE_SHARE) -> np.ndarray:
+def swerve_zones(
+    request: PlanRequest, share: float = SWERVE_SHARE, from_car: bool = True
+) -> np.ndarray:
     """(m,) bool over the request's speed-limit samples: True where the car may be swerving
-    around an obstacle: from the swerve's start (eq. (1) for the parabola's whole vertex offset
-    at the request's v_max, before the grown shape) to the obstacle's far side, at every
-    position the obstacle takes over the horizon (:func:`stage_obstacle_sigma`)."""
+    around an obstacle: from the swerve's start (eq. (1) for the lateral move the obstacle
+    asks, at the request's v_max, before the grown shape) to the obstacle's far side, at every
+    position the obstacle takes over the horizon (:func:`stage_obstacle_sigma`).
+
+    The move is the request's ``swerve_moves`` (from where the car is), else (none, or
+    ``from_car`` False) the parabola's whole vertex offset (from the path). From the car, an
+    obstacle whose move is at most ``HELD_MOVE`` has no zone: the car passes it on the line
+    it holds (docs/design.md pitfall 50)."""
     sigma = request.speed_limit_sigma
     zones = np.zeros(len(sigma), dtype=bool)
     if not request.obstacles:
         return zones
     lateral_accel = share * request.envelope.beta
     moved = stage_obstacle_sigma(request, len(request.obstacles))
-    for j, parabola in enumerate(request.obstacles):
-        lead = float(swerve_distance(parabola.vertex_offset, request.v_max, lateral_accel))
+    held = from_car and bool(request.swerve_moves)
+    moves = request.swerve_moves if held else tuple(p.vertex_offset for p in request.obstacles)
+    for j, (parabola, move) in enumerate(zip(request.obstacles, moves, strict=True)):
+        if held and move <= HELD_MOVE:
+            continue
+        lead = float(swerve_distance(move, request.v_max, lateral_accel))
         first = min(request.obstacle_sigma[j], float(moved[:, j].min()))
         last = max(request.obstacle_sigma[j], float(moved[:, j].max()))
         zones |= (sigma >= first - parabola.half_length - lead) & (

@@ -100,3 +100,75 @@ def test_the_closing_speed_is_the_cars_less_the_obstacles_along_the_path(
     for name, (obstacle, expected) in closing.items():
         placed = place_obstacle(obstacle, path, time=time)
         assert closing_speed(placed, speed, time) == pytest.approx(expected, abs=1e-6), name
+
+
+def _straight_request(obstacle, car_lateral: float, speed: float = 15.0):
+    """A request on a 300 m straight, the car ``car_lateral`` m left of the path at s = 20 m."""
+    from nearlimit.envelope import paper_envelope
+    from nearlimit.horizon import prepare_request
+    from nearlimit.obstacles import place_obstacle
+    from nearlimit.path import ReferencePath, Straight
+
+    path = ReferencePath.from_segments([Straight(300.0)])
+    state = np.array([20.0, car_lateral, 0.0, speed, 0.0, 0.0])
+    placed = place_obstacle(obstacle, path)
+    return prepare_request(state, path, paper_envelope(), 1.0, (placed,)), path
+
+
+@given(
+    obstacle_lateral=st.floats(-1.0, 1.0),
+    car_lateral=st.floats(-3.5, 3.5),
+    radius=st.floats(0.4, 1.2),
+)
+def test_the_swerve_move_is_the_vertex_offset_less_where_the_car_is_in_the_obstacle_frame(
+    obstacle_lateral, car_lateral, radius
+):
+    """On a straight the move is eta_v - side eta_car, with eta_car the car's lateral
+    coordinate in the parabola's own frame (Parabola.local), not the path's."""
+    from nearlimit.obstacles import CircleObstacle
+
+    request, _ = _straight_request(CircleObstacle(60.0, obstacle_lateral, radius), car_lateral)
+    (parabola,) = request.obstacles
+    _, eta_car = parabola.local(request.state[:2])
+    expected = parabola.vertex_offset - parabola.side * float(eta_car)
+    assert request.swerve_moves == pytest.approx((expected,), abs=1e-6)
+
+
+def test_a_moving_obstacles_move_is_the_largest_over_its_positions():
+    """An obstacle 60 m ahead crossing to the left at 0.5 m/s, passed on the left: over the
+    3 s horizon it reaches 1.5 m further left, so the move is eta_v - (car - 1.5) (closed
+    form), 1.5 m more than it is now."""
+    from nearlimit.obstacles import CircleObstacle
+
+    obstacle = CircleObstacle(60.0, 0.0, 0.8, vy=0.5)
+    request, _ = _straight_request(obstacle, 0.5)
+    (parabola,) = request.obstacles
+    assert parabola.side == 1
+    horizon = request.horizon
+    expected = parabola.vertex_offset - (0.5 - 0.5 * horizon)
+    assert request.swerve_moves[0] == pytest.approx(expected, abs=1e-6)
+
+
+def test_an_obstacle_the_car_is_beside_already_has_no_swerve_zone():
+    """The car on the path gets the obstacle's zone from eq. (1)'s lead for the whole vertex
+    offset; the car beyond the vertex on the passing side gets none; the paper's request
+    (no moves) sizes the zone for a car on the path wherever the car is."""
+    from dataclasses import replace
+
+    from nearlimit.obstacles import CircleObstacle
+    from nearlimit.swerve import SWERVE_SHARE, swerve_zones
+
+    obstacle = CircleObstacle(80.0, -0.3, 1.0)
+    on_path, _ = _straight_request(obstacle, 0.0)
+    (parabola,) = on_path.obstacles
+    beside, _ = _straight_request(obstacle, parabola.side * (parabola.vertex_offset + 0.2) - 0.3)
+    zones = swerve_zones(on_path)
+    lead = swerve_distance(
+        on_path.swerve_moves[0], on_path.v_max, SWERVE_SHARE * on_path.envelope.beta
+    )
+    start = on_path.obstacle_sigma[0] - parabola.half_length - lead
+    sigma = on_path.speed_limit_sigma
+    expected = (sigma >= start) & (sigma <= on_path.obstacle_sigma[0] + parabola.half_length)
+    assert np.any(expected) and np.array_equal(zones, expected)
+    assert beside.swerve_moves[0] < 0.0 and not np.any(swerve_zones(beside))
+    assert np.any(swerve_zones(replace(beside, swerve_moves=())))

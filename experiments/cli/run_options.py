@@ -38,6 +38,7 @@ def setup_from(args: argparse.Namespace):
             shared_sides=not args.no_shared_sides,
             drop_passed=not args.keep_passed_obstacles,
             passing_line=not args.no_passing_line,
+            swerve_moves=not args.swerve_zones_from_path,
         ),
         replan_period=args.replan_period,
         latency=args.latency,
@@ -165,4 +166,10 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="MPC planners: eq. (13) pulls every stage toward the path, also beside an "
         "obstacle (docs/design.md pitfall 49; the paper)",
+    )
+    parser.add_argument(
+        "--swerve-zones-from-path",
+        action="store_true",
+        help="MPC planners: every obstacle's swerve zone sized for a car on the path, also "
+        "when the car is beside it already (docs/design.md pitfall 50)",
     )
