@@ -276,6 +276,56 @@ def test_in_a_swerve_zone_the_targets_brake_at_the_swerves_share():
     assert np.max(decelerations(clear)) <= STAGE_BRAKING_SHARE + 1e-9
 
 
+def _beside(path, s_obstacle: float, s_car: float, speed: float):
+    """Requests with an obstacle at ``s_obstacle`` (0.3 m left of the path, radius 1 m) and
+    the car at ``s_car`` 0.2 m past its vertex on the passing side, and without it."""
+    obstacle = place_obstacle(CircleObstacle(*path.offset_point(s_obstacle, 0.3), 1.0), path)
+    on_path = prepare_request(_state_on_path(path, s_car, speed), path, ENVELOPE, 1.0, (obstacle,))
+    (parabola,) = on_path.obstacles
+    state = _state_on_path(path, s_car, speed, 0.3 + parabola.side * (parabola.vertex_offset + 0.2))
+    beside = prepare_request(state, path, ENVELOPE, 1.0, (obstacle,), s_hint=s_car)
+    return beside, prepare_request(state, path, ENVELOPE, 1.0, (), s_hint=s_car)
+
+
+def test_beside_an_obstacle_in_a_curve_the_curve_has_the_whole_grip():
+    """No move left (docs/design.md pitfall 50): the targets in the curve are the clear
+    road's, above sqrt((1 - share) beta R), where a car on the path gets the shared grip."""
+    from nearlimit.horizon import stage_speed_profile
+    from nearlimit.swerve import SWERVE_SHARE, swerve_zones
+
+    radius = 40.0
+    path = ReferencePath.from_segments([Straight(30.0), Arc(radius, np.pi)])
+    beside, clear = _beside(path, 60.0, 30.0, 14.0)
+    sigma = beside.speed_limit_sigma
+    in_curve = (sigma >= 5.0) & (sigma <= 30.0)
+    shared = np.sqrt((1.0 - SWERVE_SHARE) * beside.envelope.beta * radius)
+    assert not swerve_zones(beside).any() and swerve_zones(beside, from_car=False).any()
+    profile = stage_speed_profile(beside)
+    assert np.min(profile[in_curve]) > 1.2 * shared
+    assert np.allclose(profile[in_curve], stage_speed_profile(clear)[in_curve], rtol=1e-9)
+
+
+def test_beside_an_obstacle_the_targets_still_brake_at_the_swerves_share():
+    """Braking for a hairpin past an obstacle the car is beside already: no grip zone, but
+    the targets brake at no more than SWERVE_BRAKING_SHARE |a_min| near it, which the clear
+    road exceeds (pitfall 44's hairpin; pitfall 50)."""
+    from nearlimit.horizon import stage_speed_profile
+    from nearlimit.swerve import SWERVE_BRAKING_SHARE, swerve_zones
+
+    path = ReferencePath.from_segments([Straight(60.0), Arc(15.0, np.pi)])
+    beside, clear = _beside(path, 55.0, 0.0, 25.0)
+    near = swerve_zones(beside, from_car=False)
+    assert not swerve_zones(beside).any() and near.any()
+
+    def decelerations(request):
+        v, ds = stage_speed_profile(request), np.diff(request.speed_limit_sigma)
+        return (v[:-1] ** 2 - v[1:] ** 2) / (2 * ds * np.abs(request.envelope.a_min(v[1:])))
+
+    both = near[:-1] & near[1:]
+    assert np.all(decelerations(beside)[both] <= SWERVE_BRAKING_SHARE + 1e-9)
+    assert np.max(decelerations(clear)[both]) > SWERVE_BRAKING_SHARE + 0.1
+
+
 def test_the_cars_reach_brakes_to_a_stop_and_accelerates():
     from nearlimit.horizon import _car_reach
 
