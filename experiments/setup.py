@@ -53,5 +53,6 @@ def paper_setup() -> Setup:
             drop_passed=False,
             passing_line=False,
             swerve_moves=False,
+            slalom_sides=False,
         ),
     )

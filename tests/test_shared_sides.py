@@ -111,3 +111,51 @@ def test_a_conflict_the_car_cannot_reach_in_time_is_left_alone():
     assert shared_sides([static, mover], 0.0, 0.0, TIMES, car, 1.0, 5.0 - INSET) == [static, mover]
     out = shared_sides([static, mover], 0.0, 0.0, TIMES, ANYWHERE, 1.0, 5.0 - INSET)
     assert [o.parabola.side for o in out] == [1, 1]
+
+
+def _slalom_threshold(first, second, lateral_accel):
+    """m/s: the speed above which eq. (1) for the move between the two passing edges is
+    longer than the road between their grown shapes (closed form)."""
+    p, q = first.parabola, second.parabola
+    move = abs(
+        (first.lateral_offset + p.side * p.vertex_offset)
+        - (second.lateral_offset + q.side * q.vertex_offset)
+    )
+    gap = abs(second.s - first.s) - p.half_length - q.half_length
+    return gap / (2.0 * np.sqrt(move / lateral_accel))
+
+
+@given(spacing=st.floats(20.0, 45.0), car_lateral=st.floats(-2.0, 2.0))
+def test_obstacles_in_a_slalom_share_a_side_above_the_speed_where_the_swerve_no_longer_fits(
+    spacing, car_lateral
+):
+    """Two obstacles ``spacing`` m apart, 0.4 m left and 0.6 m right of the path (each on its
+    own passed on the other side): at 0.95 of the closed-form threshold speed each keeps its
+    own side, at 1.05 of it both are passed on the side nearer the car (pitfall 51)."""
+    accel = 0.5 * 8.18
+    first, second = _placed(
+        CircleObstacle(50.0, 0.4, 0.8), CircleObstacle(50.0 + spacing, -0.6, 0.6)
+    )
+    threshold = _slalom_threshold(first, second, accel)
+    corridor = 5.0 - INSET
+    slow = shared_sides(
+        [first, second], 0.0, 0.0, TIMES, ANYWHERE, car_lateral, corridor, (0.95 * threshold, accel)
+    )
+    assert slow == [first, second]
+    fast = shared_sides(
+        [first, second], 0.0, 0.0, TIMES, ANYWHERE, car_lateral, corridor, (1.05 * threshold, accel)
+    )
+    left_edge = max(0.4 + first.parabola.vertex_offset, -0.6 + second.parabola.vertex_offset)
+    right_edge = min(0.4 - first.parabola.vertex_offset, -0.6 - second.parabola.vertex_offset)
+    side = 1 if abs(left_edge - car_lateral) <= abs(right_edge - car_lateral) else -1
+    assert [o.parabola.side for o in fast] == [side, side]
+
+
+def test_a_slalom_that_does_not_fit_on_one_side_keeps_its_sides():
+    """The same pair on a road where neither side holds both vertices: no side is shared,
+    however fast the car."""
+    first, second = _placed(CircleObstacle(50.0, 0.4, 0.8), CircleObstacle(75.0, -0.6, 0.6))
+    corridor = 0.4 + first.parabola.vertex_offset - 0.1  # the left edge just outside it
+    assert -0.6 - second.parabola.vertex_offset < -corridor  # and the right edge too
+    out = shared_sides([first, second], 0.0, 0.0, TIMES, ANYWHERE, 0.0, corridor, (40.0, 4.09))
+    assert out == [first, second]
