@@ -28,6 +28,7 @@ from dataclasses import replace
 import numpy as np
 
 from nearlimit.obstacles import PlacedObstacle, moved
+from nearlimit.passing_line import EDGE_ROOM, PASSING_MARGIN
 from nearlimit.swerve import swerve_distance
 
 MIN_SLOT = 0.25  # m: a slot between two vertices narrower than this counts as closed (the
@@ -62,8 +63,11 @@ def _chained(
     to the other's (eq. (1) of :mod:`nearlimit.swerve` for that lateral move, at ``swerve``'s
     speed m/s and lateral acceleration m/s^2, longer than the road between their grown
     shapes) whose vertices fit together on one side of the corridor (``swerve``'s third item,
-    m either side of the path): a slalom the car would drive at the swerve's limit, where one
-    side for both needs no swerve between them (docs/design.md pitfall 51)."""
+    m either side of the path) with room for the passing line there (``PASSING_MARGIN`` past
+    the vertices, ``EDGE_ROOM`` inside the corridor; with none, plans at the corridor's edge
+    failed the guard's road check and the car stalled): a slalom the car would drive at the
+    swerve's limit, where one side for both needs no swerve between them (docs/design.md
+    pitfall 51)."""
     speed, lateral_accel, corridor = swerve
     vertex, half = vertex_and_half
     edge = lateral + (sides * vertex)[:, None]  # (n, K) m: each one's passing edge
@@ -71,8 +75,15 @@ def _chained(
     gap = np.abs(sigma[:, None] - sigma[None, :]) - (half[:, None] + half[None, :])[..., None]
     left = np.maximum((lateral + vertex[:, None])[:, None], (lateral + vertex[:, None])[None, :])
     right = np.minimum((lateral - vertex[:, None])[:, None], (lateral - vertex[:, None])[None, :])
-    fits = (left <= corridor) | (right >= -corridor)
+    usable = _passing_room(corridor)
+    fits = (left <= usable) | (right >= -usable)
     return fits & (gap < swerve_distance(move, speed, lateral_accel))
+
+
+def _passing_room(corridor: float) -> float:
+    """m either side of the path within which a vertex leaves the passing line its room: the
+    corridor less ``PASSING_MARGIN`` and ``EDGE_ROOM`` (:mod:`nearlimit.passing_line`)."""
+    return corridor - PASSING_MARGIN - EDGE_ROOM
 
 
 def _conflict_stages(
@@ -159,7 +170,9 @@ def shared_sides(
     the path its centre of gravity may go (the road's half width less the planners' inset,
     :mod:`nearlimit.corridor`; infinite: no edges). ``slalom`` (the car's speed m/s and the
     swerve's lateral acceleration m/s^2) joins obstacles in a slalom too (:func:`_chained`,
-    pitfall 51); None: only those side by side."""
+    pitfall 51), and a group's side must then leave the passing line its room
+    (:func:`_passing_room`); None: only those side by side, each group's vertices within the
+    corridor itself."""
     if len(obstacles) < 2:
         return list(obstacles)
     coordinates = [predicted_path_coordinates(o, s0, time, times) for o in obstacles]
@@ -184,9 +197,10 @@ def shared_sides(
         for i, j in pairs:
             stage[[i, j]] = np.minimum(stage[[i, j]], stages[i, j])
             root[_find(root, i)] = _find(root, j)
+        side_corridor = corridor if swerve is None else _passing_room(corridor)
         for group in _members(root):
             at_stage = lateral[group, stage[group]]
-            sides[group] = _group_side(at_stage, vertex[group], car_lateral, corridor)
+            sides[group] = _group_side(at_stage, vertex[group], car_lateral, side_corridor)
 
 
 def _on_side(placed: PlacedObstacle, side: int) -> PlacedObstacle:

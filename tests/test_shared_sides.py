@@ -151,11 +151,17 @@ def test_obstacles_in_a_slalom_share_a_side_above_the_speed_where_the_swerve_no_
     assert [o.parabola.side for o in fast] == [side, side]
 
 
-def test_a_slalom_that_does_not_fit_on_one_side_keeps_its_sides():
-    """The same pair on a road where neither side holds both vertices: no side is shared,
-    however fast the car."""
-    first, second = _placed(CircleObstacle(50.0, 0.4, 0.8), CircleObstacle(75.0, -0.6, 0.6))
-    corridor = 0.4 + first.parabola.vertex_offset - 0.1  # the left edge just outside it
-    assert -0.6 - second.parabola.vertex_offset < -corridor  # and the right edge too
-    out = shared_sides([first, second], 0.0, 0.0, TIMES, ANYWHERE, 0.0, corridor, (40.0, 4.09))
-    assert out == [first, second]
+def test_a_slalom_shares_a_side_only_where_the_passing_line_fits_there():
+    """The same pair, fast: on a road whose corridor holds the left vertex with the passing
+    line's margin and edge room to spare by 0.05 m both go left; 0.1 m narrower, neither
+    side holds both (the right vertex is farther out) and each keeps its own side."""
+    from nearlimit.passing_line import EDGE_ROOM, PASSING_MARGIN
+
+    first, second = _placed(CircleObstacle(50.0, 0.4, 0.8), CircleObstacle(75.0, -0.6, 0.7))
+    needed = 0.4 + first.parabola.vertex_offset + PASSING_MARGIN + EDGE_ROOM
+    assert 0.6 + second.parabola.vertex_offset + PASSING_MARGIN + EDGE_ROOM > needed + 0.05
+    slalom = (40.0, 4.09)
+    shared = shared_sides([first, second], 0.0, 0.0, TIMES, ANYWHERE, 0.0, needed + 0.05, slalom)
+    assert [o.parabola.side for o in shared] == [1, 1]
+    own = shared_sides([first, second], 0.0, 0.0, TIMES, ANYWHERE, 0.0, needed - 0.05, slalom)
+    assert own == [first, second]
