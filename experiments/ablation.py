@@ -42,7 +42,6 @@ def ablation_steps() -> list[tuple[str, Setup]]:
     add("+ obstacles left behind dropped, shared sides (pitfall 47)", horizon={"drop_passed": True, "shared_sides": True})  # fmt: skip
     add("+ passing line (pitfall 49)", horizon={"passing_line": True})
     add("+ swerve zones from where the car is (pitfall 50)", horizon={"swerve_moves": True})
-    add("+ one side through a slalom (pitfall 51)", horizon={"slalom_sides": True})
     add("+ stall escape", stall_escape=True)
     add("+ point mass, not eq. (7) (pitfall 29)", point_mass=True)
     add("+ safety guard (= defaults)", safety_guard=True)

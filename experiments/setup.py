@@ -53,6 +53,5 @@ def paper_setup() -> Setup:
             drop_passed=False,
             passing_line=False,
             swerve_moves=False,
-            slalom_sides=False,
         ),
     )

@@ -49,7 +49,6 @@ HORIZON_FLAGS = {  # sweep-file key -> HorizonConfig field the flag turns off
     "keep-passed-obstacles": "drop_passed",
     "no-passing-line": "passing_line",
     "swerve-zones-from-path": "swerve_moves",
-    "no-slalom-sides": "slalom_sides",
 }
 SETUP_KEYS = {
     "name",

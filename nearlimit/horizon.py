@@ -88,9 +88,6 @@ class HorizonConfig:
     # (nearlimit.obstacles.left_behind; the guard still checks them); False: kept
     passing_line: bool = True  # eq. (13)'s reference beside an obstacle moved to where its
     # parabola leaves the stage free (nearlimit.passing_line); False: the path, as the paper
-    slalom_sides: bool = True  # obstacles closer along the path than the swerve between their
-    # passing edges takes passed on one side (nearlimit.shared_sides, pitfall 51); False: only
-    # those side by side
     swerve_moves: bool = True  # swerve zones from the lateral move each obstacle still asks
     # of the car from where it is (nearlimit.swerve.swerve_zones); False: from the path
 
@@ -277,10 +274,7 @@ def prepare_request(
     if config.shared_sides:
         car_sigma = _car_reach(v0, a_max, float(env.a_min(v0)), times - time)
         corridor = road_half_width - corridor_inset(margins.half_width)
-        slalom = (v0, SWERVE_SHARE * env.beta) if config.slalom_sides else None
-        relevant = shared_sides(
-            relevant, s0, time, times, car_sigma, float(car_lateral), corridor, slalom
-        )
+        relevant = shared_sides(relevant, s0, time, times, car_sigma, float(car_lateral), corridor)
     parabolas = tuple(
         swerve_parabola(o.parabola, closing_speed(o, v0, time), SWERVE_SHARE, env.beta)
         if config.swerve_parabolas

@@ -28,8 +28,6 @@ from dataclasses import replace
 import numpy as np
 
 from nearlimit.obstacles import PlacedObstacle, moved
-from nearlimit.passing_line import EDGE_ROOM, PASSING_MARGIN
-from nearlimit.swerve import swerve_distance
 
 MIN_SLOT = 0.25  # m: a slot between two vertices narrower than this counts as closed (the
 # safety guard's check margin; a 0.1 m slot stalled nlp and scp on the handwritten
@@ -52,56 +50,20 @@ def predicted_path_coordinates(
     return sigma + shift @ tangent, lateral + shift @ np.array([-tangent[1], tangent[0]])
 
 
-def _chained(
-    sides: np.ndarray,
-    sigma: np.ndarray,
-    lateral: np.ndarray,
-    vertex_and_half: tuple[np.ndarray, np.ndarray],
-    swerve: tuple[float, float, float],
-) -> np.ndarray:
-    """(n, n, K) bool: pairs too close along the path for the swerve from one's passing edge
-    to the other's (eq. (1) of :mod:`nearlimit.swerve` for that lateral move, at ``swerve``'s
-    speed m/s and lateral acceleration m/s^2, longer than the road between their grown
-    shapes) whose vertices fit together on one side of the corridor (``swerve``'s third item,
-    m either side of the path) with room for the passing line there (``PASSING_MARGIN`` past
-    the vertices, ``EDGE_ROOM`` inside the corridor; with none, plans at the corridor's edge
-    failed the guard's road check and the car stalled): a slalom the car would drive at the
-    swerve's limit, where one side for both needs no swerve between them (docs/design.md
-    pitfall 51)."""
-    speed, lateral_accel, corridor = swerve
-    vertex, half = vertex_and_half
-    edge = lateral + (sides * vertex)[:, None]  # (n, K) m: each one's passing edge
-    move = np.abs(edge[:, None] - edge[None, :])
-    gap = np.abs(sigma[:, None] - sigma[None, :]) - (half[:, None] + half[None, :])[..., None]
-    left = np.maximum((lateral + vertex[:, None])[:, None], (lateral + vertex[:, None])[None, :])
-    right = np.minimum((lateral - vertex[:, None])[:, None], (lateral - vertex[:, None])[None, :])
-    usable = _passing_room(corridor)
-    fits = (left <= usable) | (right >= -usable)
-    return fits & (gap < swerve_distance(move, speed, lateral_accel))
-
-
-def _passing_room(corridor: float) -> float:
-    """m either side of the path within which a vertex leaves the passing line its room: the
-    corridor less ``PASSING_MARGIN`` and ``EDGE_ROOM`` (:mod:`nearlimit.passing_line`)."""
-    return corridor - PASSING_MARGIN - EDGE_ROOM
-
-
 def _conflict_stages(
     sides: np.ndarray,
     sigma: np.ndarray,
     lateral: np.ndarray,
     vertex_and_half: tuple[np.ndarray, np.ndarray],
     car_sigma: np.ndarray,
-    swerve: tuple[float, float, float] | None = None,
 ) -> np.ndarray:
     """(n, n): for each pair of obstacles, the first stage at which they overlap along the
     path where the car may be by then (``car_sigma`` (K, 2) m, its nearest and farthest arc
     length) and are passed on opposite sides (``sides`` (n,)) through no slot of
     ``MIN_SLOT`` between them; -1 where they never do. The car cannot be on both sides of
-    them at once, and between them only where their vertices leave room. ``sigma``,
-    ``lateral`` (n, K) m are their predicted path coordinates, ``vertex_and_half`` their
-    parabolas' vertex offsets and half lengths (n,) m. With ``swerve`` (speed m/s, lateral
-    acceleration m/s^2, corridor m) pairs in a slalom conflict too (:func:`_chained`)."""
+    them at once, and between them only where their vertices leave room. ``sigma``, ``lateral`` (n, K) m are their predicted
+    path coordinates, ``vertex_and_half`` their parabolas' vertex offsets and half lengths
+    (n,) m."""
     vertex, half = vertex_and_half
     reach = (half[:, None] + half[None, :])[..., None]  # (n, n, 1)
     lower = np.minimum(sigma[:, None], sigma[None, :]) - reach
@@ -115,10 +77,7 @@ def _conflict_stages(
         np.abs(lateral[:, None] - lateral[None, :]) - (vertex[:, None] + vertex[None, :])[..., None]
     )
     opposite = (sides[:, None] != sides[None, :])[..., None]
-    conflict = overlap & ~(between & (slot > MIN_SLOT))
-    if swerve is not None:
-        conflict |= _chained(sides, sigma, lateral, vertex_and_half, swerve)
-    conflict &= opposite & near
+    conflict = opposite & near & overlap & ~(between & (slot > MIN_SLOT))
     return np.where(conflict.any(axis=2), np.argmax(conflict, axis=2), -1)
 
 
@@ -160,7 +119,6 @@ def shared_sides(
     car_sigma: np.ndarray,
     car_lateral: float = 0.0,
     corridor: float = float("inf"),
-    slalom: tuple[float, float] | None = None,
 ) -> list[PlacedObstacle]:
     """The obstacles, in the same order, with one passing side per conflicting group (module
     docstring). ``times`` (K,) s are the absolute times the conflicts are looked for at,
@@ -168,11 +126,7 @@ def shared_sides(
     reached by each (a conflict counts only where the car may be beside it by then);
     ``car_lateral`` m is the car's offset from the path, ``corridor`` m how far either side of
     the path its centre of gravity may go (the road's half width less the planners' inset,
-    :mod:`nearlimit.corridor`; infinite: no edges). ``slalom`` (the car's speed m/s and the
-    swerve's lateral acceleration m/s^2) joins obstacles in a slalom too (:func:`_chained`,
-    pitfall 51), and a group's side must then leave the passing line its room
-    (:func:`_passing_room`); None: only those side by side, each group's vertices within the
-    corridor itself."""
+    :mod:`nearlimit.corridor`; infinite: no edges)."""
     if len(obstacles) < 2:
         return list(obstacles)
     coordinates = [predicted_path_coordinates(o, s0, time, times) for o in obstacles]
@@ -180,27 +134,21 @@ def shared_sides(
     vertex = np.array([o.parabola.vertex_offset for o in obstacles])
     vertex_and_half = (vertex, np.array([o.parabola.half_length for o in obstacles]))
     sides = np.array([o.parabola.side for o in obstacles])
-    swerve = None if slalom is None else (*slalom, corridor)
-    reach = vertex_and_half[1]
-    if swerve is not None:  # the longest slalom swerve: across both passing edges
-        widest = 2.0 * float(np.max(np.abs(lateral) + vertex[:, None]))
-        reach = reach + 0.5 * float(swerve_distance(widest, slalom[0], slalom[1]))
-    if not _may_conflict(sides, sigma, reach):
+    if not _may_conflict(sides, sigma, vertex_and_half[1]):
         return list(obstacles)
     root, stage = list(range(len(obstacles))), np.full(len(obstacles), len(times))
     while True:  # a group's side can set it against another obstacle: join them and again
         # (each pass that finds a conflict joins two groups: at most n - 1 passes)
-        stages = _conflict_stages(sides, sigma, lateral, vertex_and_half, car_sigma, swerve)
+        stages = _conflict_stages(sides, sigma, lateral, vertex_and_half, car_sigma)
         pairs = np.argwhere(np.triu(stages >= 0, 1))
         if len(pairs) == 0:
             return [_on_side(o, int(side)) for o, side in zip(obstacles, sides, strict=True)]
         for i, j in pairs:
             stage[[i, j]] = np.minimum(stage[[i, j]], stages[i, j])
             root[_find(root, i)] = _find(root, j)
-        side_corridor = corridor if swerve is None else _passing_room(corridor)
         for group in _members(root):
             at_stage = lateral[group, stage[group]]
-            sides[group] = _group_side(at_stage, vertex[group], car_lateral, side_corridor)
+            sides[group] = _group_side(at_stage, vertex[group], car_lateral, corridor)
 
 
 def _on_side(placed: PlacedObstacle, side: int) -> PlacedObstacle:

@@ -93,7 +93,7 @@ def test_run_options_reach_the_closed_loop_setup():
     assert setup_from(parse(["run", "paper-lap"])) == Setup()
     flags = ["--controller", "paper", "--no-stitching", "--no-friction-cap", "--no-driven-axle-cap"]
     flags += ["--no-stage-speed-bounds", "--no-stall-escape", "--no-passing-line"]
-    flags += ["--swerve-zones-from-path", "--no-slalom-sides"]
+    flags += ["--swerve-zones-from-path"]
     paper = setup_from(parse(["run", "paper-lap", *flags]))
     assert paper == Setup(
         controller="paper",
@@ -102,7 +102,7 @@ def test_run_options_reach_the_closed_loop_setup():
         driven_axle_cap=False,
         stage_speed_bounds=False,
         stall_escape=False,
-        horizon=HorizonConfig(passing_line=False, swerve_moves=False, slalom_sides=False),
+        horizon=HorizonConfig(passing_line=False, swerve_moves=False),
     )
 
 

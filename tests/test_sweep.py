@@ -234,7 +234,7 @@ def test_setup_tables_are_the_flags_of_nearlimit_run(tmp_path):
         '[[setup]]\nname = "bare"\ncontroller = "paper"\nno-stitching = true\n'
         "no-safety-guard = true\nno-road-bounds = true\ntime-limit = 30\n"
         "replan-period = 0.05\nno-point-mass = true\nno-passing-line = true\n"
-        "no-driven-axle-cap = true\nswerve-zones-from-path = true\nno-slalom-sides = true\n"
+        "no-driven-axle-cap = true\nswerve-zones-from-path = true\n"
     )
     ours, bare = cell_tasks(load_sweep(_write(tmp_path, "sweep.toml", text)))
     assert (ours.key.setup, bare.key.setup) == ("ours", "bare")
@@ -243,9 +243,7 @@ def test_setup_tables_are_the_flags_of_nearlimit_run(tmp_path):
         controller="paper",
         stitching=False,
         safety_guard=False,
-        horizon=HorizonConfig(
-            road_bounds=False, passing_line=False, swerve_moves=False, slalom_sides=False
-        ),
+        horizon=HorizonConfig(road_bounds=False, passing_line=False, swerve_moves=False),
         replan_period=0.05,
         point_mass=False,
         driven_axle_cap=False,

@@ -39,7 +39,6 @@ def setup_from(args: argparse.Namespace):
             drop_passed=not args.keep_passed_obstacles,
             passing_line=not args.no_passing_line,
             swerve_moves=not args.swerve_zones_from_path,
-            slalom_sides=not args.no_slalom_sides,
         ),
         replan_period=args.replan_period,
         latency=args.latency,
@@ -173,10 +172,4 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="MPC planners: every obstacle's swerve zone sized for a car on the path, also "
         "when the car is beside it already (docs/design.md pitfall 50)",
-    )
-    parser.add_argument(
-        "--no-slalom-sides",
-        action="store_true",
-        help="MPC planners: obstacles in a slalom each on the side its own offset gives, "
-        "however fast the car (docs/design.md pitfall 51)",
     )
