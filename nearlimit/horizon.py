@@ -126,10 +126,13 @@ def speed_bound(
 
 def _lateral_offsets(placed: PlacedObstacle, path: ReferencePath, times: np.ndarray) -> np.ndarray:
     """m: the obstacle centre's signed distances from the path (left positive) where it stands,
-    or, moving, at each of ``times`` (s, absolute)."""
+    or, moving, at each of ``times`` (s, absolute); one lane offset for an obstacle that
+    follows this path (``PathMotion``)."""
     obstacle = placed.obstacle
     if not obstacle.moving:
         return np.array([placed.lateral_offset])
+    if obstacle.along is not None and obstacle.along.path is path:
+        return np.array([obstacle.along.offset])
     centres = obstacle.centre_at(times)
     reach = float(np.max(np.hypot(*(centres - centres[0]).T))) + 25.0
     _, lateral = path.project(centres, s_hint=np.full(len(times), placed.s), window=reach)
@@ -281,7 +284,11 @@ def prepare_request(
         else o.parabola
         for o in relevant
     )
-    moves = swerve_moves(relevant, parabolas, float(car_lateral), path, times)
+    moves = (
+        swerve_moves(relevant, parabolas, float(car_lateral), path, times)
+        if config.swerve_moves
+        else ()
+    )
     return PlanRequest(
         time=float(time),
         state=x,
@@ -303,7 +310,7 @@ def prepare_request(
         speed_limit_sigma=sigma_lim,
         speed_limit=speed_limit,
         passing_line=config.passing_line,
-        swerve_moves=moves if config.swerve_moves else (),
+        swerve_moves=moves,
     )
 
 

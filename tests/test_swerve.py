@@ -172,3 +172,20 @@ def test_an_obstacle_the_car_is_beside_already_has_no_swerve_zone():
     assert np.any(expected) and np.array_equal(zones, expected)
     assert beside.swerve_moves[0] < 0.0 and not np.any(swerve_zones(beside))
     assert np.any(swerve_zones(replace(beside, swerve_moves=())))
+
+
+def test_a_mover_in_its_lane_asks_the_move_from_its_lane_offset():
+    """An obstacle driving along the path 0.6 m right of it at 8 m/s: its offset is the
+    lane's over the whole horizon, so the move is eta_v - side (car - (-0.6))."""
+    from nearlimit.envelope import paper_envelope
+    from nearlimit.horizon import prepare_request
+    from nearlimit.obstacles import CircleObstacle, PathMotion, place_obstacle
+    from nearlimit.path import ReferencePath, Straight
+
+    path = ReferencePath.from_segments([Straight(300.0)])
+    obstacle = CircleObstacle(60.0, -0.6, 0.8, along=PathMotion(path, 60.0, -0.6, 8.0))
+    state = np.array([20.0, 1.2, 0.0, 15.0, 0.0, 0.0])
+    request = prepare_request(state, path, paper_envelope(), 1.0, (place_obstacle(obstacle, path),))
+    (parabola,) = request.obstacles
+    expected = parabola.vertex_offset - parabola.side * (1.2 + 0.6)
+    assert request.swerve_moves == pytest.approx((expected,), abs=1e-9)
