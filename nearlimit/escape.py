@@ -33,7 +33,7 @@ FURTHER_SOLVES = 3  # solves of the same request after the obstacle-free guess, 
 
 def without_obstacles(request: PlanRequest) -> PlanRequest:
     """The same request on a clear road."""
-    return replace(request, obstacles=(), obstacle_sigma=(), obstacle_circles=())
+    return replace(request, obstacles=(), obstacle_sigma=(), obstacle_circles=(), swerve_moves=())
 
 
 def from_obstacle_free_guess(

@@ -64,7 +64,8 @@ def other_side(request: PlanRequest) -> PlanRequest | None:
     """The request with its nearest obstacle passed on the other side (None without one),
     and with it every obstacle on its side that overlaps it along the path where they stand
     (:mod:`nearlimit.shared_sides`: flipped alone it would ask the car between them; a
-    request without ``obstacle_sigma`` flips the nearest alone)."""
+    request without ``obstacle_sigma`` flips the nearest alone). Its swerve zones are sized
+    for a car on the path (no ``swerve_moves``: the moves were for the sides before)."""
     if not request.obstacles:
         return None
     nearest, sigma = request.obstacles[0], request.obstacle_sigma
@@ -80,7 +81,7 @@ def other_side(request: PlanRequest) -> PlanRequest | None:
     for i in partners:
         p = flipped[i]
         flipped[i] = moved(p, p.centre, p.axis_heading, side=-p.side)
-    return replace(request, obstacles=tuple(flipped))
+    return replace(request, obstacles=tuple(flipped), swerve_moves=())
 
 
 def braking_targets(request: PlanRequest) -> PlanRequest:

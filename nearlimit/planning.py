@@ -86,6 +86,11 @@ class PlanRequest:
             )
         if self.state.shape != (6,):
             raise ValueError(f"plan request: state must be (6,), got {self.state.shape}")
+        if self.swerve_moves and len(self.swerve_moves) != len(self.obstacles):
+            raise ValueError(
+                f"plan request: {len(self.swerve_moves)} swerve moves for "
+                f"{len(self.obstacles)} obstacles (one per obstacle, or none)"
+            )
 
     @property
     def steps(self) -> int:

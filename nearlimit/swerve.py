@@ -104,10 +104,10 @@ def swerve_zones(
         return zones
     lateral_accel = share * request.envelope.beta
     moved = stage_obstacle_sigma(request, len(request.obstacles))
-    held = from_car and bool(request.swerve_moves)
-    moves = request.swerve_moves if held else tuple(p.vertex_offset for p in request.obstacles)
+    use_moves = from_car and bool(request.swerve_moves)
+    moves = request.swerve_moves if use_moves else [p.vertex_offset for p in request.obstacles]
     for j, (parabola, move) in enumerate(zip(request.obstacles, moves, strict=True)):
-        if held and move <= HELD_MOVE:
+        if use_moves and move <= HELD_MOVE:
             continue
         lead = float(swerve_distance(move, request.v_max, lateral_accel))
         first = min(request.obstacle_sigma[j], float(moved[:, j].min()))

@@ -189,3 +189,32 @@ def test_a_mover_in_its_lane_asks_the_move_from_its_lane_offset():
     (parabola,) = request.obstacles
     expected = parabola.vertex_offset - parabola.side * (1.2 + 0.6)
     assert request.swerve_moves == pytest.approx((expected,), abs=1e-9)
+
+
+def test_moves_that_do_not_match_the_obstacles_are_refused_by_name():
+    from dataclasses import replace
+
+    from nearlimit.obstacles import CircleObstacle
+
+    request, _ = _straight_request(CircleObstacle(60.0, 0.3, 0.8), 0.0)
+    with pytest.raises(ValueError, match="2 swerve moves for 1 obstacles"):
+        replace(request, swerve_moves=(1.0, 2.0))
+
+
+def test_the_guards_other_side_and_the_escapes_clear_road_drop_the_moves():
+    """The moves were for the sides before the flip: the guard's other-side request sizes
+    its zones for a car on the path. The car beside the obstacle has no zone before the flip
+    and the full zone after it."""
+    from nearlimit.escape import without_obstacles
+    from nearlimit.guard import other_side
+    from nearlimit.obstacles import CircleObstacle
+    from nearlimit.swerve import swerve_zones
+
+    obstacle = CircleObstacle(80.0, -0.3, 1.0)
+    on_path, _ = _straight_request(obstacle, 0.0)
+    (parabola,) = on_path.obstacles
+    beside, _ = _straight_request(obstacle, parabola.side * (parabola.vertex_offset + 0.2) - 0.3)
+    flipped = other_side(beside)
+    assert flipped.swerve_moves == () and flipped.obstacles[0].side == -parabola.side
+    assert not swerve_zones(beside).any() and swerve_zones(flipped).any()
+    assert without_obstacles(beside).swerve_moves == ()
