@@ -59,7 +59,7 @@ def test_the_obstacle_free_guess_gets_the_car_moving_at_a_lower_cost(stalled_req
 
 
 def test_a_clear_road_never_triggers_the_escape(stalled_request):
-    clear = replace(stalled_request, obstacles=(), obstacle_sigma=())
+    clear = replace(stalled_request, obstacles=(), obstacle_sigma=(), swerve_moves=())
     escape = StallEscape(NlpPlanner(gamma=ENV.gamma))
     plan = escape.plan(clear)
     assert not escape.holds_back(plan, clear) and escape.escapes == 0
